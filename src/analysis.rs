@@ -152,20 +152,44 @@ pub fn select_modes(
     Ok((DMatrix::from_columns(&cols), freqs))
 }
 
+/// The assemblies a modal model was built from: what its exact design derivatives need
+/// ([`crate::sensitivity::modal`]).
+#[derive(Debug, Clone)]
+pub struct ModalParts {
+    /// The blade at the basis pitch (θ = θ_tw·x, no collective), Ω = Ω_ref.
+    pub basis: crate::blade::Assembled,
+    /// The basis Φ (reduced DOFs × basis modes, mass-normalized, signs as used).
+    pub phi: DMatrix<f64>,
+    /// The assemblies at the nodes of the pitch interpolant, in node order.
+    pub pitch_nodes: Vec<crate::blade::Assembled>,
+}
+
 /// Build the modal model of the blade (§5.1): basis at the frequency-constraint pitch, the
 /// modal Coriolis matrix, the pitch-dependent modal stiffness, and the sampled span points.
 pub fn modal_model(
     blade: &BladeModel,
     settings: &AnalysisSettings,
 ) -> Result<(ModalModel, Modes), AnalysisError> {
+    let (model, modes, _) = modal_model_with_parts(blade, settings)?;
+    Ok((model, modes))
+}
+
+/// [`modal_model`], also returning the assemblies it was built from.
+pub fn modal_model_with_parts(
+    blade: &BladeModel,
+    settings: &AnalysisSettings,
+) -> Result<(ModalModel, Modes, ModalParts), AnalysisError> {
     let asm0 = blade.assemble(0.0, 1.0)?;
     let n_compute = settings.modes_computed.min(asm0.k.nrows());
     let modes = crate::blade::modes::modes_of(&asm0, n_compute)?;
     let (phi, freqs) = select_modes(&modes, &settings.trim_modes)?;
     let (lo, hi) = DEFAULT_PITCH_RANGE;
+    let mut pitch_nodes = Vec::with_capacity(DEFAULT_NODES);
     let stiffness = PitchInterpolant::build(lo, hi, DEFAULT_NODES, |theta| {
         let a = blade.assemble(theta, 1.0)?;
-        Ok::<_, BladeError>(phi.transpose() * &a.k * &phi)
+        let kbar = phi.transpose() * &a.k * &phi;
+        pitch_nodes.push(a);
+        Ok::<_, BladeError>(kbar)
     })?;
     let coriolis = phi.transpose() * &asm0.g * &phi;
     let structural_mass = phi.transpose() * &asm0.m * &phi;
@@ -196,7 +220,12 @@ pub fn modal_model(
         stiffness,
         points,
     };
-    Ok((model, modes))
+    let parts = ModalParts {
+        basis: asm0,
+        phi,
+        pitch_nodes,
+    };
+    Ok((model, modes, parts))
 }
 
 /// The trimmed periodic response and everything derived from it.
@@ -237,21 +266,13 @@ pub struct Evaluation {
     pub hub: HubHarmonics,
 }
 
-/// Build the flight condition for trim unknowns x = (θ₀, θ_1c, θ_1s, α_s, φ_s, λ).
-pub fn flight_condition(case: &Case, x: &[f64]) -> FlightCondition {
+/// Build the flight condition for trim unknowns x = (θ₀, θ_1c, θ_1s, α_s, φ_s, λ) (generic: dual
+/// unknowns carry their tangents into the controls and the inflow).
+pub fn flight_condition<T: crate::scalar::Scalar>(case: &Case, x: &[T]) -> FlightCondition<T> {
     let mu = case.vehicle.advance_ratio;
-    let alpha_s = x[3];
-    let lambda = x[5];
-    let climb = mu * alpha_s.tan();
-    let glauert = crate::aero::inflow::GlauertInflow {
-        lambda,
-        lambda_i: lambda - climb,
-        chi: (mu / lambda).atan(),
-        iterations: 0,
-    };
     FlightCondition {
         advance_ratio: mu,
-        inflow: InflowField::new(case.inflow, mu, alpha_s, &glauert),
+        inflow: InflowField::from_total(case.inflow, mu, x[3], x[5]),
         airfoil: case.airfoil,
         aero: case.aero,
         theta0: x[0],
@@ -399,23 +420,9 @@ impl<'a> LinearizedRotor<'a> {
         response: &'a FetSolution,
         labels: &[String],
     ) -> Result<Self, AnalysisError> {
-        let mut index = Vec::with_capacity(labels.len());
-        for l in labels {
-            let i = model.labels.iter().position(|m| m == l).ok_or_else(|| {
-                AnalysisError::StabilityMode {
-                    label: l.clone(),
-                    basis: model.labels.clone(),
-                }
-            })?;
-            index.push(i);
-        }
+        let index = stability_index(model, labels)?;
         let system = RotorSystem::new(model, flight);
-        let m = crate::response::PeriodicSystem::mass(&system)
-            .select_rows(&index)
-            .select_columns(&index);
-        let mass_inv = m.try_inverse().ok_or(AnalysisError::Stability(
-            crate::stability::StabilityError::NonFinite { psi: 0.0 },
-        ))?;
+        let mass_inv = stability_mass_inverse(&system, &index)?;
         Ok(Self {
             system,
             response,
@@ -423,6 +430,67 @@ impl<'a> LinearizedRotor<'a> {
             mass_inv,
         })
     }
+
+    /// Indices of the stability modes in the basis.
+    pub fn index(&self) -> &[usize] {
+        &self.index
+    }
+}
+
+/// The stability-mode indices of `labels` in the basis of `model`.
+pub fn stability_index<T: crate::scalar::Scalar>(
+    model: &ModalModel<T>,
+    labels: &[String],
+) -> Result<Vec<usize>, AnalysisError> {
+    labels
+        .iter()
+        .map(|l| {
+            model
+                .labels
+                .iter()
+                .position(|m| m == l)
+                .ok_or_else(|| AnalysisError::StabilityMode {
+                    label: l.clone(),
+                    basis: model.labels.clone(),
+                })
+        })
+        .collect()
+}
+
+/// (M̄_SS)⁻¹ of the stability modes, in the generic scalar.
+pub fn stability_mass_inverse<T: crate::scalar::Scalar>(
+    system: &RotorSystem<'_, T>,
+    index: &[usize],
+) -> Result<DMatrix<T>, AnalysisError> {
+    let m = system
+        .mass_matrix()
+        .select_rows(index)
+        .select_columns(index);
+    crate::scalar::cholesky_solve(&m, &DMatrix::identity(index.len(), index.len())).ok_or(
+        AnalysisError::Stability(crate::stability::StabilityError::NonFinite { psi: 0.0 }),
+    )
+}
+
+/// A(ψ) = [0, I; M̄_SS⁻¹ ∂F/∂p|_SS, M̄_SS⁻¹ ∂F/∂ṗ|_SS] at the state (p, ṗ), generic scalar.
+pub fn linear_matrix<T: crate::scalar::Scalar>(
+    system: &RotorSystem<'_, T>,
+    index: &[usize],
+    mass_inv: &DMatrix<T>,
+    psi: f64,
+    p: &DVector<T>,
+    pd: &DVector<T>,
+) -> DMatrix<T> {
+    let n = index.len();
+    let (_, df_dp, df_dpdot) = system.force_generic(psi, p, pd);
+    let kp = df_dp.select_rows(index).select_columns(index);
+    let kv = df_dpdot.select_rows(index).select_columns(index);
+    let mut a = DMatrix::<T>::zeros(2 * n, 2 * n);
+    for i in 0..n {
+        a[(i, n + i)] = T::one();
+    }
+    a.view_mut((n, 0), (n, n)).copy_from(&(mass_inv * kp));
+    a.view_mut((n, n), (n, n)).copy_from(&(mass_inv * kv));
+    a
 }
 
 impl crate::stability::PeriodicSystem for LinearizedRotor<'_> {
@@ -430,23 +498,15 @@ impl crate::stability::PeriodicSystem for LinearizedRotor<'_> {
         2 * self.index.len()
     }
     fn fill(&mut self, psi: f64, a: &mut DMatrix<f64>) {
-        let n = self.index.len();
         let (p, pd) = self.response.state(psi);
-        let ev = crate::response::PeriodicSystem::force(&self.system, psi, &p, &pd);
-        let kp = ev
-            .df_dp
-            .select_rows(&self.index)
-            .select_columns(&self.index);
-        let kv = ev
-            .df_dpdot
-            .select_rows(&self.index)
-            .select_columns(&self.index);
-        a.fill(0.0);
-        for i in 0..n {
-            a[(i, n + i)] = 1.0;
-        }
-        a.view_mut((n, 0), (n, n)).copy_from(&(&self.mass_inv * kp));
-        a.view_mut((n, n), (n, n)).copy_from(&(&self.mass_inv * kv));
+        a.copy_from(&linear_matrix(
+            &self.system,
+            &self.index,
+            &self.mass_inv,
+            psi,
+            &p,
+            &pd,
+        ));
     }
 }
 

@@ -25,6 +25,7 @@ pub mod loads;
 pub mod optimization;
 pub mod optimize;
 pub mod response;
+pub mod scalar;
 pub mod section;
 pub mod sensitivity;
 pub mod service;

@@ -7,7 +7,7 @@
 //! project default) or λ [1 + k_x x cosψ + k_y x sinψ] (total form), with χ = atan(μ/λ),
 //! k_x = (4/3)(1 − cosχ − 1.8μ²)/sinχ, k_y = −2μ.
 
-use num_dual::DualNum;
+use crate::scalar::Scalar;
 use serde::{Deserialize, Serialize};
 
 /// Which inflow distribution to use (DESIGN.md §3.2 `inflow.model`).
@@ -125,28 +125,30 @@ pub fn glauert_inflow(mu: f64, alpha_s: f64, ct: f64) -> Result<GlauertInflow, I
 
 /// Drees coefficients (k_x, k_y) for advance ratio μ and total inflow λ (χ = atan(μ/λ)).
 /// In hover (μ = 0) χ = 0 and the limit k_x → 0 is used.
-pub fn drees_coefficients(mu: f64, lambda: f64) -> (f64, f64) {
-    let chi = mu.atan2(lambda);
+/// Generic in λ (a dual λ carries dk_x/dλ).
+pub fn drees_coefficients<T: Scalar>(mu: f64, lambda: T) -> (T, T) {
+    let chi = T::from(mu).atan2(lambda);
     let s = chi.sin();
-    let kx = if s.abs() < 1e-12 {
-        0.0
+    let kx = if s.value().abs() < 1e-12 {
+        T::zero()
     } else {
-        (4.0 / 3.0) * (1.0 - chi.cos() - 1.8 * mu * mu) / s
+        (-chi.cos() + 1.0 - 1.8 * mu * mu) / s * (4.0 / 3.0)
     };
-    (kx, -2.0 * mu)
+    (kx, T::from(-2.0 * mu))
 }
 
-/// The inflow field over the disk, ready for evaluation at (x, ψ).
+/// The inflow field over the disk, ready for evaluation at (x, ψ). Generic so that a dual
+/// (α_s, λ) carries the inflow's derivatives into the loads.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct InflowField {
+pub struct InflowField<T: Scalar = f64> {
     pub model: InflowModel,
     pub mu: f64,
     /// μ tanα_s, the free-stream part of λ.
-    pub climb: f64,
-    pub lambda: f64,
-    pub lambda_i: f64,
-    pub kx: f64,
-    pub ky: f64,
+    pub climb: T,
+    pub lambda: T,
+    pub lambda_i: T,
+    pub kx: T,
+    pub ky: T,
 }
 
 impl InflowField {
@@ -169,39 +171,57 @@ impl InflowField {
         let g = glauert_inflow(mu, alpha_s, ct)?;
         Ok(Self::new(model, mu, alpha_s, &g))
     }
+}
 
-    /// Amplitude multiplying the Drees bracket (λ_i or λ) and the constant part outside it.
-    fn split(&self) -> (f64, f64) {
-        match self.model {
-            InflowModel::Uniform => (self.lambda, 0.0),
-            InflowModel::Drees { induced_only: true } => (self.lambda_i, self.climb),
-            InflowModel::Drees {
-                induced_only: false,
-            } => (self.lambda, 0.0),
+impl<T: Scalar> InflowField<T> {
+    /// The field for a given total inflow ratio λ (a trim unknown) and shaft tilt α_s:
+    /// λ_i = λ − μ tanα_s, χ = atan(μ/λ).
+    pub fn from_total(model: InflowModel, mu: f64, alpha_s: T, lambda: T) -> Self {
+        let climb = alpha_s.tan() * mu;
+        let (kx, ky) = drees_coefficients(mu, lambda);
+        Self {
+            model,
+            mu,
+            climb,
+            lambda,
+            lambda_i: lambda - climb,
+            kx,
+            ky,
         }
     }
 
-    fn gradients(&self) -> (f64, f64) {
+    /// Amplitude multiplying the Drees bracket (λ_i or λ) and the constant part outside it.
+    fn split(&self) -> (T, T) {
         match self.model {
-            InflowModel::Uniform => (0.0, 0.0),
+            InflowModel::Uniform => (self.lambda, T::zero()),
+            InflowModel::Drees { induced_only: true } => (self.lambda_i, self.climb),
+            InflowModel::Drees {
+                induced_only: false,
+            } => (self.lambda, T::zero()),
+        }
+    }
+
+    fn gradients(&self) -> (T, T) {
+        match self.model {
+            InflowModel::Uniform => (T::zero(), T::zero()),
             InflowModel::Drees { .. } => (self.kx, self.ky),
         }
     }
 
     /// λ(x, ψ).
-    pub fn lambda_at<T: DualNum<Primitive = f64> + Copy>(&self, x: T, psi: T) -> T {
+    pub fn lambda_at(&self, x: f64, psi: f64) -> T {
         let (amp, base) = self.split();
         let (kx, ky) = self.gradients();
         let (s, c) = psi.sin_cos();
-        (x * c * kx + x * s * ky + 1.0) * amp + base
+        (kx * (x * c) + ky * (x * s) + 1.0) * amp + base
     }
 
     /// ∂λ/∂ψ at (x, ψ) = amp · x (−k_x sinψ + k_y cosψ).
-    pub fn dlambda_dpsi<T: DualNum<Primitive = f64> + Copy>(&self, x: T, psi: T) -> T {
+    pub fn dlambda_dpsi(&self, x: f64, psi: f64) -> T {
         let (amp, _) = self.split();
         let (kx, ky) = self.gradients();
         let (s, c) = psi.sin_cos();
-        x * (c * ky - s * kx) * amp
+        (ky * c - kx * s) * amp * x
     }
 }
 

@@ -71,6 +71,8 @@ pub(crate) struct Condensation {
     pub k_ll: Cholesky<f64, Dyn>,
     /// `M_lm + M_ll X` (n_l × n_m): φᵀ dM_r φ = 2 (M_lx φ)·(dX φ).
     pub m_lx: DMatrix<f64>,
+    /// `G_lm + G_ll X` (n_l × n_m): dG_r = dXᵀ G_lx − G_lxᵀ dX (G skew).
+    pub g_lx: DMatrix<f64>,
 }
 
 /// `Tᵀ A T` for a sparse column list T (each column a few (row, coef) entries).
@@ -210,7 +212,8 @@ impl BladeModel {
         let mut m = &mmm + &mml * &x + x.transpose() * &m_lx;
         m = (&m + m.transpose()) * 0.5;
         let (gmm, gml, glm, gll) = part(&g1);
-        let g = gmm + &gml * &x + x.transpose() * (glm + gll * &x);
+        let g_lx = glm + gll * &x;
+        let g = gmm + &gml * &x + x.transpose() * &g_lx;
 
         let n_full = self.n_full();
         let mut r = DMatrix::zeros(n_full, nm);
@@ -239,6 +242,7 @@ impl BladeModel {
                 shear_cols,
                 k_ll: chol,
                 m_lx,
+                g_lx,
             },
         })
     }

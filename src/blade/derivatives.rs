@@ -68,24 +68,7 @@ impl BladeModel {
             .collect();
         let mut out = DMatrix::zeros(nmodes, derivs.len());
         for (v, d) in derivs.iter().enumerate() {
-            let dk_sec: Vec<Matrix6<f64>> = match d {
-                StiffnessDerivative::Uniform(m) => vec![*m; ne],
-                StiffnessDerivative::PerElement(list) => {
-                    if list.len() != ne {
-                        return Err(BladeError::invalid(
-                            format!("derivatives/{v}"),
-                            format!("expected {ne} element matrices, got {}", list.len()),
-                        ));
-                    }
-                    list.clone()
-                }
-            };
-            if dk_sec.iter().any(|m| m.iter().any(|x| !x.is_finite())) {
-                return Err(BladeError::invalid(
-                    format!("derivatives/{v}"),
-                    "non-finite entry",
-                ));
-            }
+            let dk_sec = self.per_element(d, v)?;
             let dke: Vec<Option<_>> = (0..ne)
                 .map(|e| {
                     (dk_sec[e].amax() > 0.0).then(|| {

@@ -17,6 +17,9 @@ pub enum BladeError {
     /// cantilever at this speed).
     #[error("mode {index} has omega^2 = {omega_squared:e} <= 0")]
     NonPositiveEigenvalue { index: usize, omega_squared: f64 },
+    /// A mode whose frequency is (numerically) repeated has no shape derivative.
+    #[error("mode {index} has a repeated frequency: its shape derivative does not exist")]
+    RepeatedEigenvalue { index: usize },
 }
 
 impl BladeError {

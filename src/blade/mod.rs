@@ -19,6 +19,7 @@ pub mod fan;
 pub mod job;
 pub mod model;
 pub mod modes;
+pub mod tangent;
 
 pub use assembly::Assembled;
 pub use derivatives::{FrequencyDerivatives, StiffnessDerivative};
@@ -28,3 +29,4 @@ pub use fan::{FanBranch, FanPlot, FanSettings};
 pub use job::{run_modes_job, ModesJobError};
 pub use model::{BladeElement, BladeModel, MAX_ELEMENTS};
 pub use modes::{ModeSettings, Modes};
+pub use tangent::{mode_tangents, ReducedTangent};

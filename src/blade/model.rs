@@ -261,8 +261,14 @@ impl BladeModel {
     /// [u, u′, v, v′, v″, w, w′, w″, φ, φ′] (10 × n_reduced), including the recovery of the
     /// condensed shear DOFs and the root slaves. Zero outside [e, 1] (no blade there).
     pub fn field_matrix(&self, assembled: &Assembled, x: f64) -> DMatrix<f64> {
-        let n_red = assembled.k.nrows();
-        let mut out = DMatrix::zeros(10, n_red);
+        self.field_of(&assembled.recovery, x)
+    }
+
+    /// The fields [u, u′, v, v′, v″, w, w′, w″, φ, φ′] at radius x of each column of `q_full`
+    /// (full-DOF vectors): 10 × ncols. Zero outside [e, 1].
+    pub fn field_of(&self, q_full: &DMatrix<f64>, x: f64) -> DMatrix<f64> {
+        let nc = q_full.ncols();
+        let mut out = DMatrix::zeros(10, nc);
         let Some((e, xi)) = self.locate(x) else {
             return out;
         };
@@ -272,12 +278,12 @@ impl BladeModel {
         ];
         for a in 0..NDOF {
             let g = Self::global_dof(e, a);
-            let rrow = assembled.recovery.row(g);
+            let qrow = q_full.row(g);
             for (r, n) in rows.iter().enumerate() {
                 let c = n[a];
                 if c != 0.0 {
-                    for j in 0..n_red {
-                        out[(r, j)] += c * rrow[j];
+                    for j in 0..nc {
+                        out[(r, j)] += c * qrow[j];
                     }
                 }
             }

@@ -19,6 +19,7 @@
 use super::hub::RootLoads;
 use crate::aero::strip::apparent_mass;
 use crate::response::rotor::{row, RotorSystem};
+use crate::scalar::Scalar;
 use nalgebra::DVector;
 
 /// Root loads of the reference blade at azimuth ψ from its modal state (p, ṗ, p̈), about the hub
@@ -31,12 +32,25 @@ pub fn root_loads(
     pddot: &DVector<f64>,
     root_offset: f64,
 ) -> RootLoads {
+    let (force, moment) = root_loads_generic(system, psi, p, pdot, pddot, root_offset);
+    RootLoads { force, moment }
+}
+
+/// [`root_loads`] in the generic scalar: (force, moment) in frame R about the hub centre.
+pub fn root_loads_generic<T: Scalar>(
+    system: &RotorSystem<'_, T>,
+    psi: f64,
+    p: &DVector<T>,
+    pdot: &DVector<T>,
+    pddot: &DVector<T>,
+    root_offset: f64,
+) -> ([T; 3], [T; 3]) {
     let model = system.model;
     let flight = system.flight;
     let am = apparent_mass(&flight.airfoil, &flight.aero);
     let (tc, _, tc_ddot) = flight.control_pitch(psi);
-    let mut force = [0.0; 3];
-    let mut moment = [0.0; 3];
+    let mut force = [T::zero(); 3];
+    let mut moment = [T::zero(); 3];
     for pt in &model.points {
         let y = &pt.shapes * p;
         let yd = &pt.shapes * pdot;
@@ -46,26 +60,26 @@ pub fn root_loads(
         let (ud, vd) = (yd[row::U], yd[row::V]);
         let (udd, vdd, wdd, phidd) = (ydd[row::U], ydd[row::V], ydd[row::W], ydd[row::PHI]);
         // Aerodynamic loads including the apparent mass carried by M̄.
-        let pz_aero = a[2] - (am.m_ww * wdd + am.m_wt * phidd);
-        let q_aero = a[3] - (am.m_tw * wdd + am.m_tt * phidd);
+        let pz_aero = a[2] - (wdd * am.m_ww + phidd * am.m_wt);
+        let q_aero = a[3] - (wdd * am.m_tw + phidd * am.m_tt);
         let m = pt.mass;
         let x = pt.x;
-        let acc = [udd - 2.0 * vd - (x + u), vdd + 2.0 * ud - v, wdd];
-        let f = [a[0] - m * acc[0], a[1] - m * acc[1], pz_aero - m * acc[2]];
+        let acc = [udd - vd * 2.0 - (u + x), vdd + ud * 2.0 - v, wdd];
+        let f = [a[0] - acc[0] * m, a[1] - acc[1] * m, pz_aero - acc[2] * m];
         let theta1 = tc + pt.builtin_pitch + phi;
         let q_inertia =
-            -m * pt.km_sq * (tc_ddot + phidd) - 0.5 * m * pt.km_diff * (2.0 * theta1).sin();
-        let arm = [x + u - root_offset, v, w];
+            -(tc_ddot + phidd) * (m * pt.km_sq) - (theta1 * 2.0).sin() * (0.5 * m * pt.km_diff);
+        let arm = [u + (x - root_offset), v, w];
         let wt = pt.weight;
         for k in 0..3 {
-            force[k] += wt * f[k];
+            force[k] += f[k] * wt;
         }
-        moment[0] += wt * (arm[1] * f[2] - arm[2] * f[1] + q_aero + q_inertia);
-        moment[1] += wt * (arm[2] * f[0] - arm[0] * f[2]);
-        moment[2] += wt * (arm[0] * f[1] - arm[1] * f[0]);
+        moment[0] += (arm[1] * f[2] - arm[2] * f[1] + q_aero + q_inertia) * wt;
+        moment[1] += (arm[2] * f[0] - arm[0] * f[2]) * wt;
+        moment[2] += (arm[0] * f[1] - arm[1] * f[0]) * wt;
     }
     // About the hub centre.
-    moment[1] -= root_offset * force[2];
-    moment[2] += root_offset * force[1];
-    RootLoads { force, moment }
+    moment[1] -= force[2] * root_offset;
+    moment[2] += force[1] * root_offset;
+    (force, moment)
 }

@@ -21,6 +21,7 @@
 //! Implicit sensitivities (§9.3): at the converged ξ, dξ/dD = −J⁻¹ ∂R/∂D with
 //! ∂R/∂D = Σ_e ∫_e Hᵀ ∂F/∂D dψ (M independent of D).
 
+use crate::scalar::Scalar;
 use nalgebra::{DMatrix, DVector};
 use std::f64::consts::PI;
 
@@ -225,21 +226,23 @@ fn global_node(e: usize, j: usize, n_nodes: usize) -> usize {
     (4 * e + j) % n_nodes
 }
 
-fn interpolate(
-    xi: &DVector<f64>,
+fn interpolate<T: Scalar>(
+    xi: &DVector<T>,
     e: usize,
     h: &[f64; 5],
     dh: &[f64; 5],
     n: usize,
     n_nodes: usize,
-) -> (DVector<f64>, DVector<f64>) {
-    let mut p = DVector::zeros(n);
-    let mut pd = DVector::zeros(n);
+) -> (DVector<T>, DVector<T>) {
+    let mut p = DVector::<T>::zeros(n);
+    let mut pd = DVector::<T>::zeros(n);
     for j in 0..5 {
         let g = global_node(e, j, n_nodes);
-        let xg = xi.rows(g * n, n);
-        p.axpy(h[j], &xg, 1.0);
-        pd.axpy(dh[j], &xg, 1.0);
+        for i in 0..n {
+            let x = xi[g * n + i];
+            p[i] += x * h[j];
+            pd[i] += x * dh[j];
+        }
     }
     (p, pd)
 }
@@ -339,6 +342,47 @@ pub fn residual<S: PeriodicSystem + ?Sized>(
     }
     let quad = ElementQuadrature::new(settings.time_elements, settings.gauss_points);
     assemble(system, xi, settings.time_elements, &quad, with_jacobian)
+}
+
+/// The weak-form residual R(ξ) alone, in the generic scalar, for M p̈ = F with the force given
+/// by `force(ψ, p, ṗ)` (n coordinates): with dual ξ, M and F it is the directional derivative
+/// of R used by the implicit sensitivities (§9.3).
+pub fn residual_generic<T: Scalar>(
+    n: usize,
+    mass: &DMatrix<T>,
+    mut force: impl FnMut(f64, &DVector<T>, &DVector<T>) -> DVector<T>,
+    settings: &FetSettings,
+    xi: &DVector<T>,
+) -> Result<DVector<T>, FetError> {
+    settings.validate()?;
+    let nt = settings.time_elements;
+    let n_nodes = 4 * nt;
+    if xi.len() != n_nodes * n {
+        return Err(FetError::Dimension {
+            what: "nodal vector",
+            expected: n_nodes * n,
+            found: xi.len(),
+        });
+    }
+    let quad = ElementQuadrature::new(nt, settings.gauss_points);
+    let mut r = DVector::<T>::zeros(n_nodes * n);
+    for e in 0..nt {
+        let psi_e = e as f64 * quad.dpsi;
+        for q in 0..quad.s.len() {
+            let (h, dh, w) = (&quad.h[q], &quad.dh[q], quad.w[q]);
+            let psi = psi_e + quad.s[q] * quad.dpsi;
+            let (p, pd) = interpolate(xi, e, h, dh, n, n_nodes);
+            let f = force(psi, &p, &pd);
+            let mpd = mass * &pd;
+            for j in 0..5 {
+                let gj = global_node(e, j, n_nodes);
+                for i in 0..n {
+                    r[gj * n + i] += f[i] * (w * h[j]) + mpd[i] * (w * dh[j]);
+                }
+            }
+        }
+    }
+    Ok(r)
 }
 
 /// The converged periodic response.
@@ -463,6 +507,22 @@ impl FetSolution {
             xi.rows_mut(g * n, n).copy_from(v);
         }
         xi
+    }
+
+    /// The same time discretization with nodal vector `xi` (node-major) and no Jacobian: e.g. a
+    /// tangent dξ/dD, whose [`Self::state`] is then (dp/dD, dṗ/dD) since p is linear in ξ.
+    pub fn with_nodes(&self, xi: &DVector<f64>) -> FetSolution {
+        let n = self.dim;
+        FetSolution {
+            time_elements: self.time_elements,
+            dim: n,
+            nodes: (0..self.nodes.len())
+                .map(|g| xi.rows(g * n, n).into_owned())
+                .collect(),
+            info: self.info,
+            gauss_points: self.gauss_points,
+            jacobian: DMatrix::zeros(0, 0),
+        }
     }
 
     /// The Newton Jacobian J = ∂R/∂ξ assembled at the converged solution.

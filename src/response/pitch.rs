@@ -13,16 +13,18 @@
 //! additions at every time point of the finite element in time. The interpolation error is a
 //! tested quantity (see the tests: below 1e-10 relative to direct projection).
 
+use crate::scalar::{lift_matrix, Scalar};
 use nalgebra::DMatrix;
 
 /// Chebyshev (second kind, Lobatto) interpolant of a matrix-valued function on [lo, hi].
+/// Generic over the entries' scalar (`f64`, or a dual number carrying d/dD of every nodal value).
 #[derive(Debug, Clone)]
-pub struct PitchInterpolant {
+pub struct PitchInterpolant<T: Scalar = f64> {
     lo: f64,
     hi: f64,
     nodes: Vec<f64>,
     weights: Vec<f64>,
-    values: Vec<DMatrix<f64>>,
+    values: Vec<DMatrix<T>>,
 }
 
 /// Default pitch range of the interpolant, radians: wide enough for any trimmed control pitch
@@ -65,6 +67,33 @@ impl PitchInterpolant {
             weights,
             values,
         })
+    }
+
+    /// The Chebyshev nodes (rad), in the order of [`Self::node_values`].
+    pub fn nodes(&self) -> &[f64] {
+        &self.nodes
+    }
+
+    /// The sampled matrices at the nodes.
+    pub fn node_values(&self) -> &[DMatrix<f64>] {
+        &self.values
+    }
+
+    /// The same interpolant with nodal values `value + ε·slope` (`slopes` one per node, or
+    /// `None` for a zero tangent).
+    pub fn lift<T: Scalar>(&self, slopes: Option<&[DMatrix<f64>]>) -> PitchInterpolant<T> {
+        PitchInterpolant {
+            lo: self.lo,
+            hi: self.hi,
+            nodes: self.nodes.clone(),
+            weights: self.weights.clone(),
+            values: self
+                .values
+                .iter()
+                .enumerate()
+                .map(|(j, v)| lift_matrix(v, slopes.map(|s| &s[j])))
+                .collect(),
+        }
     }
 
     /// The pitch range the interpolant covers.
@@ -115,6 +144,40 @@ impl PitchInterpolant {
         let value = &num / den;
         let deriv = (dnum * den - num * dden) / (den * den);
         (value, deriv)
+    }
+}
+
+impl<T: Scalar> PitchInterpolant<T> {
+    /// K̄(θ) alone, in the generic scalar (θ may carry a tangent too): the barycentric formula
+    /// p(θ) = Σ a_j f_j / Σ a_j, a_j = w_j/(θ − θ_j); on a node (within 1e-9 of the range) the
+    /// first-order expansion f_k + (θ − θ_k)·(D f)_k with the differentiation-matrix row.
+    pub fn value(&self, theta: T) -> DMatrix<T> {
+        let (r, c) = self.values[0].shape();
+        let snap = 1e-9 * (self.hi - self.lo);
+        let t = theta.value();
+        if let Some(k) = self.nodes.iter().position(|&n| (n - t).abs() <= snap) {
+            let mut d = DMatrix::<T>::zeros(r, c);
+            let mut diag = 0.0;
+            for j in 0..self.nodes.len() {
+                if j != k {
+                    let dkj = (self.weights[j] / self.weights[k]) / (self.nodes[k] - self.nodes[j]);
+                    d += self.values[j].map(|v| v * dkj);
+                    diag -= dkj;
+                }
+            }
+            d += self.values[k].map(|v| v * diag);
+            let offset = theta - self.nodes[k];
+            return &self.values[k] + d.map(|v| v * offset);
+        }
+        let mut num = DMatrix::<T>::zeros(r, c);
+        let mut den = T::zero();
+        for j in 0..self.nodes.len() {
+            let a = (theta - self.nodes[j]).recip() * self.weights[j];
+            num += self.values[j].map(|v| v * a);
+            den += a;
+        }
+        let inv = den.recip();
+        num.map(|v| v * inv)
     }
 }
 

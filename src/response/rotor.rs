@@ -28,8 +28,9 @@ use crate::aero::inflow::InflowField;
 use crate::aero::strip::{
     apparent_mass, section_loads, AeroConstants, FlightState, SectionKinematics,
 };
-use nalgebra::{DMatrix, DVector};
-use num_dual::DualSVec64;
+use crate::scalar::Scalar;
+use nalgebra::{Const, DMatrix, DVector};
+use num_dual::{DualNum, DualVec};
 
 /// Rows of the field matrix.
 pub mod row {
@@ -44,7 +45,7 @@ pub mod row {
 
 /// One spanwise quadrature point with its modal field matrix.
 #[derive(Debug, Clone)]
-pub struct SpanPoint {
+pub struct SpanPoint<T: Scalar = f64> {
     /// Radius from the rotation axis (x̄).
     pub x: f64,
     /// Quadrature weight (x̄ units).
@@ -58,41 +59,42 @@ pub struct SpanPoint {
     /// Built-in (twist) pitch θ_b(x) at the point, rad.
     pub builtin_pitch: f64,
     /// Field matrix times Φ: 10 × n_m.
-    pub shapes: DMatrix<f64>,
+    pub shapes: DMatrix<T>,
 }
 
 /// The blade in modal coordinates: everything the response needs that depends on the design
-/// but not on the flight condition.
+/// but not on the flight condition. Generic over the scalar so that one evaluation in dual
+/// numbers carries d/dD of every modal quantity ([`crate::sensitivity`]).
 #[derive(Debug, Clone)]
-pub struct ModalModel {
+pub struct ModalModel<T: Scalar = f64> {
     /// Mode names (e.g. "1F", "1L") and frequencies (/rev) of the basis.
     pub labels: Vec<String>,
     pub frequencies: Vec<f64>,
     /// Structural modal mass (identity for a mass-normalized basis).
-    pub structural_mass: DMatrix<f64>,
+    pub structural_mass: DMatrix<T>,
     /// Φᵀ G Φ.
-    pub coriolis: DMatrix<f64>,
+    pub coriolis: DMatrix<T>,
     /// K̄ as a function of the control pitch.
-    pub stiffness: PitchInterpolant,
-    pub points: Vec<SpanPoint>,
+    pub stiffness: PitchInterpolant<T>,
+    pub points: Vec<SpanPoint<T>>,
 }
 
 /// The flight condition and aerodynamic model that, with the controls, define the forcing.
 #[derive(Debug, Clone)]
-pub struct FlightCondition {
+pub struct FlightCondition<T: Scalar = f64> {
     pub advance_ratio: f64,
-    pub inflow: InflowField,
+    pub inflow: InflowField<T>,
     pub airfoil: AirfoilSettings,
     pub aero: AeroConstants,
     /// Collective θ₀ and cyclics θ_1c, θ_1s (rad).
-    pub theta0: f64,
-    pub theta1c: f64,
-    pub theta1s: f64,
+    pub theta0: T,
+    pub theta1c: T,
+    pub theta1s: T,
 }
 
-impl FlightCondition {
+impl<T: Scalar> FlightCondition<T> {
     /// θ_c, θ̇_c, θ̈_c at ψ.
-    pub fn control_pitch(&self, psi: f64) -> (f64, f64, f64) {
+    pub fn control_pitch(&self, psi: f64) -> (T, T, T) {
         let (s, c) = psi.sin_cos();
         (
             self.theta0 + self.theta1c * c + self.theta1s * s,
@@ -102,16 +104,23 @@ impl FlightCondition {
     }
 }
 
+/// Which field row each local variable comes from (displacements, then rates), and the rows
+/// the distributed loads (p_x, p_y, p_z, q_φ) act on.
+const DISP_ROWS: [usize; 6] = [row::U, row::V, row::V_X, row::W, row::W_X, row::PHI];
+const RATE_ROWS: [usize; 5] = [row::U, row::V, row::W, row::W_X, row::PHI];
+const OUT_ROWS: [usize; 4] = [row::U, row::V, row::W, row::PHI];
+
 /// Number of local kinematic variables carried as dual components.
 const NLOC: usize = 11;
-type D11 = DualSVec64<NLOC>;
+/// The local tangent type: eleven derivative components over the scalar T.
+type Local<T> = DualVec<T, Const<NLOC>>;
 
 /// The blade's periodic modal system at one flight condition (implements the FET's
-/// [`PeriodicSystem`]).
-pub struct RotorSystem<'a> {
-    pub model: &'a ModalModel,
-    pub flight: &'a FlightCondition,
-    mass: DMatrix<f64>,
+/// [`PeriodicSystem`] for `f64`; generic for directional derivatives).
+pub struct RotorSystem<'a, T: Scalar = f64> {
+    pub model: &'a ModalModel<T>,
+    pub flight: &'a FlightCondition<T>,
+    mass: DMatrix<T>,
 }
 
 /// Aerodynamic and total distributed loads at one point, frame R (nondimensional, §0.2).
@@ -121,8 +130,8 @@ pub struct PointLoads {
     pub aero: [f64; 4],
 }
 
-impl<'a> RotorSystem<'a> {
-    pub fn new(model: &'a ModalModel, flight: &'a FlightCondition) -> Self {
+impl<'a, T: Scalar> RotorSystem<'a, T> {
+    pub fn new(model: &'a ModalModel<T>, flight: &'a FlightCondition<T>) -> Self {
         let n = model.labels.len();
         let am = apparent_mass(&flight.airfoil, &flight.aero);
         let mut mass = model.structural_mass.clone();
@@ -131,9 +140,9 @@ impl<'a> RotorSystem<'a> {
             let sp = pt.shapes.row(row::PHI);
             for i in 0..n {
                 for j in 0..n {
-                    mass[(i, j)] += pt.weight
-                        * (sw[i] * (am.m_ww * sw[j] + am.m_wt * sp[j])
-                            + sp[i] * (am.m_tw * sw[j] + am.m_tt * sp[j]));
+                    mass[(i, j)] += (sw[i] * (sw[j] * am.m_ww + sp[j] * am.m_wt)
+                        + sp[i] * (sw[j] * am.m_tw + sp[j] * am.m_tt))
+                        * pt.weight;
                 }
             }
         }
@@ -144,20 +153,25 @@ impl<'a> RotorSystem<'a> {
         }
     }
 
-    /// The local kinematics at a point as dual numbers seeded with unit derivatives.
-    fn kinematics(
+    /// The modal mass M̄ (structural plus aerodynamic apparent mass).
+    pub fn mass_matrix(&self) -> &DMatrix<T> {
+        &self.mass
+    }
+
+    /// The local kinematics at a point in the scalar U: `var(value, k)` makes local variable k
+    /// (u, v, v′, w, w′, φ, u̇, v̇, ẇ, ẇ′, φ̇ for k = 0…10), `lift` a known value.
+    fn kinematics_as<U: DualNum<Primitive = f64> + Copy>(
         &self,
-        pt: &SpanPoint,
+        pt: &SpanPoint<T>,
         psi: f64,
-        y: &DVector<f64>,
-        ydot: &DVector<f64>,
-    ) -> SectionKinematics<D11> {
-        let var = |v: f64, k: usize| D11::from_re(v).derivative(k);
+        y: &DVector<T>,
+        ydot: &DVector<T>,
+        var: impl Fn(T, usize) -> U,
+        lift: impl Fn(T) -> U,
+    ) -> SectionKinematics<U> {
         let (tc, tc_dot, tc_ddot) = self.flight.control_pitch(psi);
-        let phi = var(y[row::PHI], 5);
-        let phi_dot = var(ydot[row::PHI], 10);
         SectionKinematics {
-            x: D11::from_re(pt.x),
+            x: U::from(pt.x),
             u: var(y[row::U], 0),
             v: var(y[row::V], 1),
             v_prime: var(y[row::V_X], 2),
@@ -167,37 +181,75 @@ impl<'a> RotorSystem<'a> {
             v_dot: var(ydot[row::V], 7),
             w_dot: var(ydot[row::W], 8),
             w_dot_prime: var(ydot[row::W_X], 9),
-            theta: phi + tc + pt.builtin_pitch,
-            theta_dot: phi_dot + tc_dot,
-            theta_ddot_known: D11::from_re(tc_ddot),
+            theta: var(y[row::PHI], 5) + lift(tc) + pt.builtin_pitch,
+            theta_dot: var(ydot[row::PHI], 10) + lift(tc_dot),
+            theta_ddot_known: lift(tc_ddot),
         }
     }
 
-    fn flight_state(&self, x: f64, psi: f64) -> FlightState<D11> {
+    /// The flight state of a station in the scalar U.
+    fn flight_state_as<U: DualNum<Primitive = f64> + Copy>(
+        &self,
+        x: f64,
+        psi: f64,
+        lift: impl Fn(T) -> U,
+    ) -> FlightState<U> {
         FlightState {
-            mu: D11::from_re(self.flight.advance_ratio),
-            lambda: D11::from_re(self.flight.inflow.lambda_at(x, psi)),
-            dlambda_dpsi: D11::from_re(self.flight.inflow.dlambda_dpsi(x, psi)),
-            psi: D11::from_re(psi),
+            mu: U::from(self.flight.advance_ratio),
+            lambda: lift(self.flight.inflow.lambda_at(x, psi)),
+            dlambda_dpsi: lift(self.flight.inflow.dlambda_dpsi(x, psi)),
+            psi: U::from(psi),
         }
     }
 
-    /// Aerodynamic loads (without the apparent-mass part) at a point, plain values.
+    /// Aerodynamic loads (without the apparent-mass part) at a point: (p_x, p_y, p_z, q_φ).
     pub fn aero_loads(
         &self,
-        pt: &SpanPoint,
+        pt: &SpanPoint<T>,
         psi: f64,
-        y: &DVector<f64>,
-        ydot: &DVector<f64>,
-    ) -> [f64; 4] {
-        let kin = self.kinematics(pt, psi, y, ydot);
+        y: &DVector<T>,
+        ydot: &DVector<T>,
+    ) -> [T; 4] {
+        let kin = self.kinematics_as(pt, psi, y, ydot, |v, _| v, |v| v);
         let l = section_loads(
             &kin,
-            &self.flight_state(pt.x, psi),
+            &self.flight_state_as(pt.x, psi, |v| v),
             &self.flight.airfoil,
             &self.flight.aero,
         );
-        [l.px.re, l.py.re, l.pz.re, l.q_phi.re]
+        [l.px, l.py, l.pz, l.q_phi]
+    }
+
+    /// The distributed loads of the modal equations at a point from its aerodynamic loads:
+    /// the centrifugal axial load m x of Option B and the steady propeller moment
+    /// −½ m Δk² sin2θ at the rigid pitch θ = θ_c + θ_b (its linear part in φ, −m Δk² cos2θ φ,
+    /// is in K̄, §3.3, so φ is left out here).
+    fn distributed(pt: &SpanPoint<T>, tc: T, aero: [T; 4]) -> [T; 4] {
+        let theta = tc + pt.builtin_pitch;
+        [
+            aero[0] + pt.mass * pt.x,
+            aero[1],
+            aero[2],
+            aero[3] - (theta * 2.0).sin() * (0.5 * pt.mass * pt.km_diff),
+        ]
+    }
+
+    /// F(ψ, p, ṗ) alone (no tangents), e.g. for p̈ = M̄⁻¹F.
+    pub fn force_value(&self, psi: f64, p: &DVector<T>, pdot: &DVector<T>) -> DVector<T> {
+        let (tc, _, _) = self.flight.control_pitch(psi);
+        let mut f = -(self.model.stiffness.value(tc) * p) - &self.model.coriolis * pdot;
+        for pt in &self.model.points {
+            let y = &pt.shapes * p;
+            let ydot = &pt.shapes * pdot;
+            let loads = Self::distributed(pt, tc, self.aero_loads(pt, psi, &y, &ydot));
+            for (o, &r_out) in OUT_ROWS.iter().enumerate() {
+                let s_out = pt.shapes.row(r_out);
+                for i in 0..f.len() {
+                    f[i] += s_out[i] * loads[o] * pt.weight;
+                }
+            }
+        }
+        f
     }
 }
 
@@ -211,49 +263,58 @@ impl PeriodicSystem for RotorSystem<'_> {
     }
 
     fn force(&self, psi: f64, p: &DVector<f64>, pdot: &DVector<f64>) -> ForceEval {
-        let n = self.dim();
+        let (f, df_dp, df_dpdot) = self.force_generic(psi, p, pdot);
+        ForceEval { f, df_dp, df_dpdot }
+    }
+}
+
+impl<T: Scalar> RotorSystem<'_, T> {
+    /// F(ψ, p, ṗ), ∂F/∂p and ∂F/∂ṗ in the generic scalar (the [`PeriodicSystem`] force for f64).
+    #[allow(clippy::type_complexity)]
+    pub fn force_generic(
+        &self,
+        psi: f64,
+        p: &DVector<T>,
+        pdot: &DVector<T>,
+    ) -> (DVector<T>, DMatrix<T>, DMatrix<T>) {
+        let n = self.model.labels.len();
         let (tc, _, _) = self.flight.control_pitch(psi);
-        let (kbar, _) = self.model.stiffness.eval(tc);
+        let kbar = self.model.stiffness.value(tc);
         let mut f = -(&kbar * p) - &self.model.coriolis * pdot;
         let mut df_dp = -kbar;
         let mut df_dpdot = -self.model.coriolis.clone();
-        // Which field row each local variable comes from, and whether it is a rate.
-        const DISP_ROWS: [usize; 6] = [row::U, row::V, row::V_X, row::W, row::W_X, row::PHI];
-        const RATE_ROWS: [usize; 5] = [row::U, row::V, row::W, row::W_X, row::PHI];
-        const OUT_ROWS: [usize; 4] = [row::U, row::V, row::W, row::PHI];
         for pt in &self.model.points {
             let y = &pt.shapes * p;
             let ydot = &pt.shapes * pdot;
-            let kin = self.kinematics(pt, psi, &y, &ydot);
+            let kin = self.kinematics_as(
+                pt,
+                psi,
+                &y,
+                &ydot,
+                |v, k| Local::<T>::from_re(v).derivative(k),
+                Local::<T>::from_re,
+            );
             let l = section_loads(
                 &kin,
-                &self.flight_state(pt.x, psi),
+                &self.flight_state_as(pt.x, psi, Local::<T>::from_re),
                 &self.flight.airfoil,
                 &self.flight.aero,
             );
-            // Steady propeller moment −½ m Δk² sin2θ at the rigid pitch θ = θ_c + θ_tw x: its
-            // linear part in φ (−m Δk² cos2θ φ) is in K̄ (§3.3), so φ is left out here.
-            let theta = tc + pt.builtin_pitch;
-            let loads = [
-                l.px.re + pt.mass * pt.x,
-                l.py.re,
-                l.pz.re,
-                l.q_phi.re - 0.5 * pt.mass * pt.km_diff * (2.0 * theta).sin(),
-            ];
-            let grads = [l.px.eps, l.py.eps, l.pz.eps, l.q_phi.eps];
+            let loads = Self::distributed(pt, tc, [l.px.re, l.py.re, l.pz.re, l.q_phi.re]);
+            let grads = [&l.px.eps, &l.py.eps, &l.pz.eps, &l.q_phi.eps];
             for (o, &r_out) in OUT_ROWS.iter().enumerate() {
                 let s_out = pt.shapes.row(r_out);
                 for i in 0..n {
-                    f[i] += pt.weight * s_out[i] * loads[o];
+                    f[i] += s_out[i] * loads[o] * pt.weight;
                 }
-                let g = grads[o].unwrap_generic(nalgebra::Const::<NLOC>, nalgebra::U1);
+                let g = grads[o].unwrap_generic(Const::<NLOC>, nalgebra::U1);
                 for (k, &r_in) in DISP_ROWS.iter().enumerate() {
-                    if g[k] == 0.0 {
+                    if g[k] == T::zero() {
                         continue;
                     }
                     let s_in = pt.shapes.row(r_in);
                     for i in 0..n {
-                        let a = pt.weight * s_out[i] * g[k];
+                        let a = s_out[i] * g[k] * pt.weight;
                         for j in 0..n {
                             df_dp[(i, j)] += a * s_in[j];
                         }
@@ -261,12 +322,12 @@ impl PeriodicSystem for RotorSystem<'_> {
                 }
                 for (k, &r_in) in RATE_ROWS.iter().enumerate() {
                     let gk = g[6 + k];
-                    if gk == 0.0 {
+                    if gk == T::zero() {
                         continue;
                     }
                     let s_in = pt.shapes.row(r_in);
                     for i in 0..n {
-                        let a = pt.weight * s_out[i] * gk;
+                        let a = s_out[i] * gk * pt.weight;
                         for j in 0..n {
                             df_dpdot[(i, j)] += a * s_in[j];
                         }
@@ -274,6 +335,6 @@ impl PeriodicSystem for RotorSystem<'_> {
                 }
             }
         }
-        ForceEval { f, df_dp, df_dpdot }
+        (f, df_dp, df_dpdot)
     }
 }

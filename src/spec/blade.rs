@@ -451,3 +451,67 @@ impl BladeSpec {
         Ok((model, nd))
     }
 }
+
+/// The section stage's per-degree stiffness derivatives of one spar document, keyed by design
+/// variable (SI).
+fn spar_derivatives(
+    spar: &Value,
+    at: &str,
+) -> Result<std::collections::BTreeMap<String, Matrix6<f64>>, ValidationErrors> {
+    let spec: crate::section::SparSpec =
+        super::from_value(spar).map_err(|e| e.prefixed(&format!("{at}/spar")))?;
+    let result = crate::section::evaluate(&spec, &crate::section::SectionOptions::default())
+        .map_err(|e| e.prefixed(&format!("{at}/spar")))?;
+    Ok(result.derivatives)
+}
+
+impl BladeSpec {
+    /// d K_sec/dθ_j (nondimensional, per degree) for every design variable of the blade's spar
+    /// documents, element by element (root to tip; zero where an element's stiffness does not
+    /// depend on the variable), in the order of the variable names.
+    pub fn stiffness_derivatives(
+        &self,
+        nd: &Nondim,
+        n_elements: usize,
+    ) -> Result<Vec<(String, crate::blade::StiffnessDerivative)>, ValidationErrors> {
+        use crate::blade::StiffnessDerivative;
+        use std::collections::BTreeMap;
+        let blade = match &self.spar {
+            Some(s) => spar_derivatives(s, "/blade")?,
+            None => BTreeMap::new(),
+        };
+        let Some(list) = &self.elements else {
+            return Ok(blade
+                .into_iter()
+                .map(|(name, d)| (name, StiffnessDerivative::Uniform(nd.stiffness(&d))))
+                .collect());
+        };
+        // Per element: its own spar, else the blade's (when it has no constants of its own).
+        let mut per: Vec<BTreeMap<String, Matrix6<f64>>> = Vec::with_capacity(list.len());
+        for (i, el) in list.iter().enumerate() {
+            per.push(match (&el.spar, &el.section_constants) {
+                (Some(s), _) => spar_derivatives(s, &format!("/blade/elements/{i}"))?,
+                (None, Some(_)) => BTreeMap::new(),
+                (None, None) => blade.clone(),
+            });
+        }
+        let mut names: Vec<String> = per.iter().flat_map(|m| m.keys().cloned()).collect();
+        names.sort();
+        names.dedup();
+        debug_assert_eq!(per.len(), n_elements);
+        Ok(names
+            .into_iter()
+            .map(|name| {
+                let mats = per
+                    .iter()
+                    .map(|m| {
+                        m.get(&name)
+                            .map(|d| nd.stiffness(d))
+                            .unwrap_or_else(Matrix6::zeros)
+                    })
+                    .collect();
+                (name, StiffnessDerivative::PerElement(mats))
+            })
+            .collect())
+    }
+}

@@ -98,7 +98,7 @@ impl Vehicle {
 }
 
 /// R_WH v for v in hub axes (§7.1).
-pub fn hub_to_wind(alpha_s: f64, phi_s: f64, v: [f64; 3]) -> [f64; 3] {
+pub fn hub_to_wind<T: crate::scalar::Scalar>(alpha_s: T, phi_s: T, v: [T; 3]) -> [T; 3] {
     let (sa, ca) = alpha_s.sin_cos();
     let (sp, cp) = phi_s.sin_cos();
     // R_X(−φ): (x, y cosφ + z sinφ, −y sinφ + z cosφ)
@@ -111,14 +111,25 @@ pub fn hub_to_wind(alpha_s: f64, phi_s: f64, v: [f64; 3]) -> [f64; 3] {
 /// The five equilibrium residuals, forces divided by W and moments by W·R:
 /// [ΣF_X, ΣF_Y, ΣF_Z (wind axes), ΣM_X, ΣM_Y (hub axes)].
 pub fn residual(steady: &HubComponents, x: &TrimVariables, vehicle: &Vehicle) -> [f64; 5] {
+    residual_generic(&steady.to_array(), x.alpha_s, x.phi_s, vehicle)
+}
+
+/// [`residual`] in the generic scalar, for steady hub loads [F_x, F_y, F_z, M_x, M_y, M_z] and
+/// shaft tilts (α_s, φ_s): dual inputs give its exact partial derivatives.
+pub fn residual_generic<T: crate::scalar::Scalar>(
+    steady: &[T; 6],
+    alpha_s: T,
+    phi_s: T,
+    vehicle: &Vehicle,
+) -> [T; 5] {
     let w = vehicle.weight();
-    let f_h = [steady.Fx, steady.Fy, steady.Fz];
-    let f_w = hub_to_wind(x.alpha_s, x.phi_s, f_h);
+    let [fx, fy, fz, mx, my, _] = *steady;
+    let f_w = hub_to_wind(alpha_s, phi_s, [fx, fy, fz]);
     let d = vehicle.fuselage_drag();
     let h = vehicle.hub_height;
     let xcg = vehicle.cg_aft;
-    let roll = steady.Mx - h * steady.Fy;
-    let pitch = steady.My + h * steady.Fx + xcg * steady.Fz;
+    let roll = mx - fy * h;
+    let pitch = my + fx * h + fz * xcg;
     [
         (f_w[0] + d) / w,
         f_w[1] / w,

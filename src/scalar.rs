@@ -1,0 +1,142 @@
+//! The scalar types the response, loads and stability stages are generic over (PHYSICS.md §9.5).
+//!
+//! `f64` for the solves, [`Dual64`] for one directional derivative at a converged solution: the
+//! ε part carries d/dD of every model quantity (modal matrices, shapes, controls, inflow, state)
+//! along one direction, so a single evaluation of the residual or of the hub loads in `Dual64`
+//! gives its exact directional derivative. Iterative solvers are never differentiated through
+//! (rule 2 of §9.5): the derivatives of converged states come from the implicit-function theorem.
+
+use nalgebra::{ClosedAddAssign, ClosedMulAssign, ClosedSubAssign, DMatrix, DVector};
+use num_dual::{Dual64, DualNum};
+
+/// A real scalar with an optional first-order tangent.
+pub trait Scalar:
+    DualNum<Primitive = f64>
+    + Copy
+    + nalgebra::Scalar
+    + ClosedAddAssign
+    + ClosedSubAssign
+    + ClosedMulAssign
+    + num_traits::Zero
+    + num_traits::One
+{
+    /// The number with value `value` and tangent `slope` (the tangent is dropped for `f64`).
+    fn lift(value: f64, slope: f64) -> Self;
+    /// The tangent part (0 for `f64`).
+    fn slope(&self) -> f64;
+    /// The value part.
+    fn value(&self) -> f64 {
+        self.re()
+    }
+}
+
+impl Scalar for f64 {
+    #[inline]
+    fn lift(value: f64, _slope: f64) -> Self {
+        value
+    }
+    #[inline]
+    fn slope(&self) -> f64 {
+        0.0
+    }
+}
+
+impl Scalar for Dual64 {
+    #[inline]
+    fn lift(value: f64, slope: f64) -> Self {
+        Dual64::new(value, slope)
+    }
+    #[inline]
+    fn slope(&self) -> f64 {
+        self.eps
+    }
+}
+
+/// `value + ε·slope` entry by entry (the slope may be absent: zero tangent).
+pub fn lift_matrix<T: Scalar>(value: &DMatrix<f64>, slope: Option<&DMatrix<f64>>) -> DMatrix<T> {
+    match slope {
+        Some(s) => value.zip_map(s, T::lift),
+        None => value.map(|v| T::lift(v, 0.0)),
+    }
+}
+
+/// `value + ε·slope` for a vector.
+pub fn lift_vector<T: Scalar>(value: &DVector<f64>, slope: Option<&DVector<f64>>) -> DVector<T> {
+    match slope {
+        Some(s) => value.zip_map(s, T::lift),
+        None => value.map(|v| T::lift(v, 0.0)),
+    }
+}
+
+/// The value and tangent parts of a matrix.
+pub fn split_matrix<T: Scalar>(m: &DMatrix<T>) -> (DMatrix<f64>, DMatrix<f64>) {
+    (m.map(|v| v.value()), m.map(|v| v.slope()))
+}
+
+/// Solve A x = b for symmetric positive definite A by an unpivoted Cholesky factorization in
+/// the generic scalar (small modal mass matrices). `None` if A is not positive definite.
+pub fn cholesky_solve<T: Scalar>(a: &DMatrix<T>, b: &DMatrix<T>) -> Option<DMatrix<T>> {
+    let n = a.nrows();
+    let mut l = DMatrix::<T>::zeros(n, n);
+    for j in 0..n {
+        let mut d = a[(j, j)];
+        for k in 0..j {
+            d -= l[(j, k)] * l[(j, k)];
+        }
+        if !(d.value() > 0.0) {
+            return None;
+        }
+        let djj = d.sqrt();
+        l[(j, j)] = djj;
+        for i in (j + 1)..n {
+            let mut s = a[(i, j)];
+            for k in 0..j {
+                s -= l[(i, k)] * l[(j, k)];
+            }
+            l[(i, j)] = s / djj;
+        }
+    }
+    let mut x = b.clone();
+    for c in 0..x.ncols() {
+        for i in 0..n {
+            let mut s = x[(i, c)];
+            for k in 0..i {
+                s -= l[(i, k)] * x[(k, c)];
+            }
+            x[(i, c)] = s / l[(i, i)];
+        }
+        for i in (0..n).rev() {
+            let mut s = x[(i, c)];
+            for k in (i + 1)..n {
+                s -= l[(k, i)] * x[(k, c)];
+            }
+            x[(i, c)] = s / l[(i, i)];
+        }
+    }
+    Some(x)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Cholesky solve against nalgebra's (f64) and the closed-form derivative of A⁻¹b along
+    /// dA: d(A⁻¹b) = −A⁻¹ dA A⁻¹ b (tolerance 1e-12).
+    #[test]
+    fn cholesky_solve_value_and_tangent() {
+        let a = DMatrix::from_row_slice(3, 3, &[4.0, 1.0, 0.5, 1.0, 3.0, 0.2, 0.5, 0.2, 2.0]);
+        let da = DMatrix::from_row_slice(3, 3, &[1.0, 0.3, 0.0, 0.3, 0.0, 0.1, 0.0, 0.1, 0.5]);
+        let b = DMatrix::from_column_slice(3, 1, &[1.0, -2.0, 0.5]);
+        let ad: DMatrix<Dual64> = lift_matrix(&a, Some(&da));
+        let bd: DMatrix<Dual64> = lift_matrix(&b, None);
+        let x = cholesky_solve(&ad, &bd).unwrap();
+        let (xv, xd) = split_matrix(&x);
+        let inv = a.clone().try_inverse().unwrap();
+        let x_ref = &inv * &b;
+        let dx_ref = -(&inv * &da * &x_ref);
+        assert!((xv - x_ref).amax() < 1e-12);
+        assert!((xd - dx_ref).amax() < 1e-12);
+        let not_pd = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 1.0]);
+        assert!(cholesky_solve::<f64>(&not_pd, &DMatrix::identity(2, 2)).is_none());
+    }
+}

@@ -1,0 +1,130 @@
+//! Exact design derivative of the modal model (PHYSICS.md §9.1–§9.2; the ∂/∂D of the modal
+//! matrices in the paper's Eq. 5).
+//!
+//! The modal model of [`crate::analysis::modal_model`] is, with the basis Φ (mass-normalized
+//! modes of the blade at the basis pitch) and the recovery map R:
+//!
+//! ```text
+//! M̄_s = Φᵀ M_r Φ,   C̄ = Φᵀ G_r Φ,   K̄(θ_j) = Φᵀ K_r(θ_j) Φ (at each interpolation node),
+//! S(x) = F(x) R Φ   (field rows at each span point)
+//! ```
+//!
+//! so along one direction dK_sec, with the reduced tangents and dΦ of [`crate::blade::tangent`]:
+//!
+//! ```text
+//! dM̄_s = dΦᵀ M Φ + Φᵀ dM Φ + Φᵀ M dΦ          (≈ 0: the basis stays mass-normalized)
+//! dC̄   = dΦᵀ G Φ + Φᵀ dG Φ + Φᵀ G dΦ
+//! dK̄_j = dΦᵀ K_j Φ + Φᵀ K_j dΦ + Φᵀ dK_j Φ
+//! dS(x) = F(x) (dR Φ + R dΦ)
+//! ```
+//!
+//! [`ModalTangent::lift`] turns the model and one tangent into a `ModalModel<Dual64>` whose ε
+//! parts are these derivatives; the response, loads and stability code then differentiate
+//! themselves in one dual evaluation.
+
+use crate::analysis::{AnalysisError, ModalParts};
+use crate::blade::{mode_tangents, BladeModel};
+use crate::response::rotor::{ModalModel, SpanPoint};
+use crate::scalar::lift_matrix;
+use nalgebra::{DMatrix, Matrix6};
+use num_dual::Dual64;
+
+/// d/dD of every design-dependent quantity of a [`ModalModel`] along one direction.
+#[derive(Debug, Clone)]
+pub struct ModalTangent {
+    /// dω of the basis modes (/rev per unit of the direction).
+    pub frequencies: Vec<f64>,
+    pub structural_mass: DMatrix<f64>,
+    pub coriolis: DMatrix<f64>,
+    /// dK̄ at each node of the pitch interpolant.
+    pub stiffness_nodes: Vec<DMatrix<f64>>,
+    /// dS at each span point (same order as the model's points).
+    pub shapes: Vec<DMatrix<f64>>,
+}
+
+/// `aᵀ B c + ...` helper: d(Φᵀ A Φ) = dΦᵀ A Φ + Φᵀ dA Φ + Φᵀ A dΦ.
+fn congruence_tangent(
+    phi: &DMatrix<f64>,
+    dphi: &DMatrix<f64>,
+    a: &DMatrix<f64>,
+    da: &DMatrix<f64>,
+) -> DMatrix<f64> {
+    let a_phi = a * phi;
+    dphi.transpose() * &a_phi + phi.transpose() * (da * phi) + phi.transpose() * (a * dphi)
+}
+
+impl ModalTangent {
+    /// The tangent of the modal model built from `parts` for per-element dK_sec (nondimensional,
+    /// per unit of the design variable).
+    pub fn new(
+        blade: &BladeModel,
+        model: &ModalModel,
+        parts: &ModalParts,
+        dk_sec: &[Matrix6<f64>],
+    ) -> Result<Self, AnalysisError> {
+        let asm0 = &parts.basis;
+        let phi = &parts.phi;
+        let lam: Vec<f64> = model.frequencies.iter().map(|w| w * w).collect();
+        let t0 = blade.reduced_tangent(asm0, dk_sec);
+        let (dphi, dlam) = mode_tangents(asm0, &t0, phi, &lam)?;
+        let frequencies = dlam
+            .iter()
+            .zip(&model.frequencies)
+            .map(|(dl, w)| dl / (2.0 * w))
+            .collect();
+        let structural_mass = congruence_tangent(phi, &dphi, &asm0.m, &t0.m);
+        let coriolis = congruence_tangent(phi, &dphi, &asm0.g, &t0.g);
+        let stiffness_nodes = parts
+            .pitch_nodes
+            .iter()
+            .map(|a| {
+                let t = blade.reduced_tangent(a, dk_sec);
+                congruence_tangent(phi, &dphi, &a.k, &t.k)
+            })
+            .collect();
+        let dq = &t0.recovery * phi + &asm0.recovery * &dphi;
+        let shapes = model
+            .points
+            .iter()
+            .map(|pt| blade.field_of(&dq, pt.x))
+            .collect();
+        Ok(Self {
+            frequencies,
+            structural_mass,
+            coriolis,
+            stiffness_nodes,
+            shapes,
+        })
+    }
+
+    /// The model with every design-dependent matrix carrying this tangent as its ε part
+    /// (`None`: the model itself, with zero tangents).
+    pub fn lift(model: &ModalModel, tangent: Option<&ModalTangent>) -> ModalModel<Dual64> {
+        ModalModel {
+            labels: model.labels.clone(),
+            frequencies: model.frequencies.clone(),
+            structural_mass: lift_matrix(
+                &model.structural_mass,
+                tangent.map(|t| &t.structural_mass),
+            ),
+            coriolis: lift_matrix(&model.coriolis, tangent.map(|t| &t.coriolis)),
+            stiffness: model
+                .stiffness
+                .lift(tangent.map(|t| t.stiffness_nodes.as_slice())),
+            points: model
+                .points
+                .iter()
+                .enumerate()
+                .map(|(k, pt)| SpanPoint {
+                    x: pt.x,
+                    weight: pt.weight,
+                    mass: pt.mass,
+                    km_sq: pt.km_sq,
+                    km_diff: pt.km_diff,
+                    builtin_pitch: pt.builtin_pitch,
+                    shapes: lift_matrix(&pt.shapes, tangent.map(|t| &t.shapes[k])),
+                })
+                .collect(),
+        }
+    }
+}

@@ -1,0 +1,290 @@
+//! Implicit derivative of the trimmed periodic response, the hub loads and J (PHYSICS.md §9.3,
+//! §9.5 rule 2; the ∂Y/∂D term of the paper's Eq. 5).
+//!
+//! At the converged state (ξ*, x*) the FET residual R(ξ, x, D) = 0 and the trim residual
+//! r(ξ, x, D) = 0 (five equilibrium equations and the Glauert inflow equation, §7.3) hold. For
+//! any direction v of (x, D), with the FET Jacobian J_ξ = ∂R/∂ξ already assembled at ξ*:
+//!
+//! ```text
+//! w_v  = −J_ξ⁻¹ ∂R/∂v                     (the response change at fixed trim unknowns)
+//! δr_v = ∂r/∂ξ · w_v + ∂r/∂v               (one dual evaluation of the hub loads along (w_v, v))
+//! ```
+//!
+//! Doing this for the six trim unknowns gives the exact trim Jacobian J_x = [δr_{x_1} … δr_{x_6}]
+//! (not the Broyden/finite-difference one the Newton iteration used), and for a design direction
+//! D_k: dx/dD_k = −J_x⁻¹ δr_{D_k}, dξ/dD_k = w_{D_k} + Σ_i w_{x_i} dx_i/dD_k, and, since the hub
+//! loads' tangent is linear in the direction, dH/dD_k = δH_{D_k} + Σ_i δH_{x_i} dx_i/dD_k.
+//!
+//! Every ∂/∂v above is the ε part of one evaluation in [`Dual64`]: the modal model lifted with
+//! its [`ModalTangent`], the controls and inflow lifted with dx, the state with dξ. Neither the
+//! FET Newton iteration nor the trim iteration is differentiated through.
+
+use super::modal::ModalTangent;
+use crate::analysis::{flight_condition, AnalysisError, Case, TrimmedResponse};
+use crate::loads::force_summation::root_loads_generic;
+use crate::loads::hub::{hub_harmonics, RootLoads};
+use crate::response::fet::{residual_generic, FetError, FetSolution};
+use crate::response::rotor::{ModalModel, RotorSystem};
+use crate::scalar::{cholesky_solve, lift_vector, Scalar};
+use nalgebra::{DMatrix, DVector};
+use num_dual::{Dual64, DualNum};
+
+/// Number of trim unknowns x = (θ₀, θ_1c, θ_1s, α_s, φ_s, λ).
+pub const TRIM_UNKNOWNS: usize = 6;
+
+/// First-order change of the hub loads' steady, N_b/rev cosine and sine parts (each
+/// [F_x, F_y, F_z, M_x, M_y, M_z]) and of the trim residual.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HubTangent {
+    pub steady: [f64; 6],
+    pub cos: [f64; 6],
+    pub sin: [f64; 6],
+    /// δr: five equilibrium residuals and the inflow residual.
+    pub trim_residual: [f64; TRIM_UNKNOWNS],
+}
+
+impl HubTangent {
+    fn combine(&mut self, other: &HubTangent, c: f64) {
+        for i in 0..6 {
+            self.steady[i] += c * other.steady[i];
+            self.cos[i] += c * other.cos[i];
+            self.sin[i] += c * other.sin[i];
+            self.trim_residual[i] += c * other.trim_residual[i];
+        }
+    }
+}
+
+/// The total derivative of the trimmed solution along one design direction.
+#[derive(Debug, Clone)]
+pub struct TrimmedTangent {
+    /// dx/dD (θ₀, θ_1c, θ_1s, α_s, φ_s in rad; λ).
+    pub unknowns: [f64; TRIM_UNKNOWNS],
+    /// dξ/dD (node-major nodal vector).
+    pub xi: DVector<f64>,
+    /// dH/dD (its `trim_residual` is ≈ 0: the trim stays satisfied).
+    pub hub: HubTangent,
+    /// dJ/dD (Eq. 3).
+    pub objective: f64,
+}
+
+/// The converged state and the factorized FET Jacobian, shared by all directions.
+pub struct TrimmedState<'a> {
+    case: &'a Case,
+    model: &'a ModalModel,
+    trimmed: &'a TrimmedResponse,
+    x: Vec<f64>,
+    xi: DVector<f64>,
+    jacobian: nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>,
+}
+
+impl<'a> TrimmedState<'a> {
+    pub fn new(case: &'a Case, model: &'a ModalModel, trimmed: &'a TrimmedResponse) -> Self {
+        Self {
+            case,
+            model,
+            trimmed,
+            x: trimmed.trim_unknowns(),
+            xi: trimmed.response.xi(),
+            jacobian: trimmed.response.jacobian().clone().lu(),
+        }
+    }
+
+    fn lifted_unknowns(&self, dx: &[f64; TRIM_UNKNOWNS]) -> Vec<Dual64> {
+        self.x
+            .iter()
+            .zip(dx)
+            .map(|(v, d)| Dual64::new(*v, *d))
+            .collect()
+    }
+
+    /// ∂R/∂v: the FET residual at (ξ*, x* + ε dx) with the modal model lifted by `tangent`.
+    fn residual_tangent(
+        &self,
+        model: &ModalModel<Dual64>,
+        dx: &[f64; TRIM_UNKNOWNS],
+    ) -> Result<DVector<f64>, AnalysisError> {
+        let flight = flight_condition(self.case, &self.lifted_unknowns(dx));
+        let system = RotorSystem::new(model, &flight);
+        let xi: DVector<Dual64> = lift_vector(&self.xi, None);
+        let r = residual_generic(
+            model.labels.len(),
+            system.mass_matrix(),
+            |psi, p, pd| system.force_value(psi, p, pd),
+            &self.case.settings.fet,
+            &xi,
+        )?;
+        Ok(r.map(|v| v.eps))
+    }
+
+    /// δH and δr along (dξ, dx, model tangent): force summation over the azimuth samples in
+    /// dual numbers, p̈ = M̄⁻¹F included.
+    fn hub_tangent(
+        &self,
+        model: &ModalModel<Dual64>,
+        dx: &[f64; TRIM_UNKNOWNS],
+        dxi: &DVector<f64>,
+    ) -> Result<HubTangent, AnalysisError> {
+        let xd = self.lifted_unknowns(dx);
+        let flight = flight_condition(self.case, &xd);
+        let system = RotorSystem::new(model, &flight);
+        let response = &self.trimmed.response;
+        let tangent = response.with_nodes(dxi);
+        let n = self.case.settings.azimuth_samples;
+        let mut re = Vec::with_capacity(n);
+        let mut eps = Vec::with_capacity(n);
+        for j in 0..n {
+            let psi = 2.0 * std::f64::consts::PI * j as f64 / n as f64;
+            let (p, pd) = response.state(psi);
+            let (dp, dpd) = tangent.state(psi);
+            let p = lift_vector::<Dual64>(&p, Some(&dp));
+            let pd = lift_vector::<Dual64>(&pd, Some(&dpd));
+            let f = system.force_value(psi, &p, &pd);
+            let f = DMatrix::from_column_slice(f.len(), 1, f.as_slice());
+            let pdd = cholesky_solve(system.mass_matrix(), &f).ok_or(AnalysisError::Response(
+                FetError::SingularJacobian { iteration: 0 },
+            ))?;
+            let pdd = DVector::from_column_slice(pdd.as_slice());
+            let (force, moment) =
+                root_loads_generic(&system, psi, &p, &pd, &pdd, self.case.blade.root_offset());
+            re.push(RootLoads {
+                force: force.map(|v| v.re),
+                moment: moment.map(|v| v.re),
+            });
+            eps.push(RootLoads {
+                force: force.map(|v| v.eps),
+                moment: moment.map(|v| v.eps),
+            });
+        }
+        // The hub transformation and the harmonics are linear: apply them to the ε parts.
+        let d = hub_harmonics(&eps, self.case.n_blades)?;
+        let h = hub_harmonics(&re, self.case.n_blades)?;
+        let steady: [Dual64; 6] =
+            std::array::from_fn(|i| Dual64::new(h.steady.to_array()[i], d.steady.to_array()[i]));
+        let mut r =
+            crate::trim::equilibrium::residual_generic(&steady, xd[3], xd[4], &self.case.vehicle)
+                .to_vec();
+        let k = self.case.vehicle.coefficient_to_load();
+        let mu = self.case.vehicle.advance_ratio;
+        let lambda = xd[5];
+        let ct = steady[2] / k;
+        r.push(lambda - xd[3].tan() * mu - ct / ((lambda * lambda + mu * mu).sqrt() * 2.0));
+        Ok(HubTangent {
+            steady: d.steady.to_array(),
+            cos: d.cos.to_array(),
+            sin: d.sin.to_array(),
+            trim_residual: std::array::from_fn(|i| r[i].eps),
+        })
+    }
+
+    /// (w_v, δH_v) for one direction: the response change at fixed trim unknowns and the hub
+    /// tangent along it.
+    fn direction(
+        &self,
+        model: &ModalModel<Dual64>,
+        dx: &[f64; TRIM_UNKNOWNS],
+    ) -> Result<(DVector<f64>, HubTangent), AnalysisError> {
+        let dr = self.residual_tangent(model, dx)?;
+        let w = self.jacobian.solve(&(-dr)).ok_or(AnalysisError::Response(
+            FetError::SingularJacobian { iteration: 0 },
+        ))?;
+        let hub = self.hub_tangent(model, dx, &w)?;
+        Ok((w, hub))
+    }
+
+    /// The exact trim Jacobian ∂r/∂x (6 × 6, columns per unknown) with the response re-solved
+    /// to first order, and the per-unknown (w, δH).
+    #[allow(clippy::type_complexity)]
+    pub fn trim_directions(
+        &self,
+    ) -> Result<(DMatrix<f64>, Vec<(DVector<f64>, HubTangent)>), AnalysisError> {
+        let base = ModalTangent::lift(self.model, None);
+        let mut jx = DMatrix::zeros(TRIM_UNKNOWNS, TRIM_UNKNOWNS);
+        let mut dirs = Vec::with_capacity(TRIM_UNKNOWNS);
+        for i in 0..TRIM_UNKNOWNS {
+            let mut dx = [0.0; TRIM_UNKNOWNS];
+            dx[i] = 1.0;
+            let (w, hub) = self.direction(&base, &dx)?;
+            for (r, v) in hub.trim_residual.iter().enumerate() {
+                jx[(r, i)] = *v;
+            }
+            dirs.push((w, hub));
+        }
+        Ok((jx, dirs))
+    }
+
+    /// The total derivative of the trimmed solution along each design direction.
+    pub fn design_tangents(
+        &self,
+        tangents: &[ModalTangent],
+    ) -> Result<Vec<TrimmedTangent>, AnalysisError> {
+        let (jx, dirs) = self.trim_directions()?;
+        let lu = jx.lu();
+        let amplitude = &self.trimmed.hub;
+        let mut out = Vec::with_capacity(tangents.len());
+        for t in tangents {
+            let model = ModalTangent::lift(self.model, Some(t));
+            let (mut xi, mut hub) = self.direction(&model, &[0.0; TRIM_UNKNOWNS])?;
+            let rhs = DVector::from_column_slice(&hub.trim_residual);
+            let dx = lu.solve(&(-rhs)).ok_or_else(|| AnalysisError::Trim {
+                message: "exact trim Jacobian is singular".into(),
+                residual: self.trimmed.trim_residual.clone(),
+                iterations: self.trimmed.trim_iterations,
+            })?;
+            for (i, (w, h)) in dirs.iter().enumerate() {
+                xi.axpy(dx[i], w, 1.0);
+                hub.combine(h, dx[i]);
+            }
+            let objective = objective_tangent(
+                &amplitude.cos.to_array(),
+                &amplitude.sin.to_array(),
+                &hub.cos,
+                &hub.sin,
+            );
+            out.push(TrimmedTangent {
+                unknowns: std::array::from_fn(|i| dx[i]),
+                xi,
+                hub,
+                objective,
+            });
+        }
+        Ok(out)
+    }
+}
+
+/// dJ for J = ‖(A_Fx, A_Fy, A_Fz)‖ + ‖(A_Mx, A_My, A_Mz)‖, A_i = √(c_i² + s_i²) (Eq. 3, yaw
+/// moment included): dA_i = (c_i dc_i + s_i ds_i)/A_i, d‖a‖ = a·da/‖a‖.
+pub fn objective_tangent(c: &[f64; 6], s: &[f64; 6], dc: &[f64; 6], ds: &[f64; 6]) -> f64 {
+    let mut total = 0.0;
+    for group in [0..3, 3..6] {
+        let mut norm_sq = 0.0;
+        let mut dot = 0.0;
+        for i in group {
+            let a = c[i].hypot(s[i]);
+            if a > 0.0 {
+                let da = (c[i] * dc[i] + s[i] * ds[i]) / a;
+                norm_sq += a * a;
+                dot += a * da;
+            }
+        }
+        if norm_sq > 0.0 {
+            total += dot / norm_sq.sqrt();
+        }
+    }
+    total
+}
+
+/// The response tangent as a time history: (dp/dD, dṗ/dD) at any ψ from dξ/dD.
+pub fn response_tangent(response: &FetSolution, dxi: &DVector<f64>) -> FetSolution {
+    response.with_nodes(dxi)
+}
+
+/// A generic helper for callers that want a [`Scalar`] lift of a state pair.
+pub fn lift_state<T: Scalar>(
+    value: (DVector<f64>, DVector<f64>),
+    slope: (DVector<f64>, DVector<f64>),
+) -> (DVector<T>, DVector<T>) {
+    (
+        lift_vector(&value.0, Some(&slope.0)),
+        lift_vector(&value.1, Some(&slope.1)),
+    )
+}
