@@ -534,6 +534,73 @@ pub fn stability(
     )?)
 }
 
+/// The `sensitivities` member of an analysis result (DESIGN.md §3.3), per degree of each design
+/// variable: `objective`, `frequencies` (the first `n_modes` modes, /rev), `damping` (σ, /rev),
+/// `damping_ratio`, and `trim` (degrees for angles; λ as a ratio).
+pub fn sensitivities_json(
+    s: &crate::sensitivity::AnalysisSensitivities,
+    n_modes: usize,
+) -> serde_json::Value {
+    use serde_json::{json, Map, Value};
+    let by_var = |v: &[f64]| -> Value {
+        Value::Object(
+            s.variables
+                .iter()
+                .zip(v)
+                .map(|(n, d)| (n.clone(), json!(d)))
+                .collect(),
+        )
+    };
+    let mut freqs = Map::new();
+    for (label, d) in s.frequencies.iter().take(n_modes) {
+        freqs.entry(label.clone()).or_insert_with(|| by_var(d));
+    }
+    let mut damping = Map::new();
+    let mut ratio = Map::new();
+    if let Some(st) = &s.stability {
+        // One entry per mode name: the least stable Floquet mode of that name (the one a
+        // constraint reads).
+        let mut best: std::collections::BTreeMap<&str, usize> = Default::default();
+        for (i, m) in st.modes.iter().enumerate() {
+            let e = best.entry(m.mode.as_str()).or_insert(i);
+            if st.modes[*e].real_part < m.real_part {
+                *e = i;
+            }
+        }
+        for (name, i) in best {
+            damping.insert(name.into(), by_var(&st.sensitivities[i].d_real_part));
+            ratio.insert(name.into(), by_var(&st.sensitivities[i].d_damping_ratio));
+        }
+    }
+    let names = [
+        "theta0_deg",
+        "theta1c_deg",
+        "theta1s_deg",
+        "alpha_s_deg",
+        "phi_s_deg",
+        "inflow",
+    ];
+    let mut trim = Map::new();
+    for (i, name) in names.iter().enumerate() {
+        let scale = if i < 5 {
+            180.0 / std::f64::consts::PI
+        } else {
+            1.0
+        };
+        let v: Vec<f64> = s.trim.iter().map(|t| t[i] * scale).collect();
+        trim.insert((*name).into(), by_var(&v));
+    }
+    json!({
+        "per": "degree of each design variable",
+        "method": "exact: chain rule through section, modes, implicit FET/trim and Floquet derivatives",
+        "objective": by_var(&s.objective),
+        "frequencies": freqs,
+        "damping": damping,
+        "damping_ratio": ratio,
+        "trim": trim,
+    })
+}
+
 /// Run an `analysis` job document and build its result JSON (DESIGN.md §3.3 fixed keys:
 /// `frequencies`, `trim`, `hub_loads_4p`, `objective`).
 pub fn run_analysis_job(
@@ -564,7 +631,23 @@ pub fn run_analysis_job(
             details,
         }
     };
-    let (model, modes) = modal_model(&case.blade, &case.settings).map_err(failed)?;
+    let derivatives = if job.sensitivities {
+        let d = job
+            .blade
+            .stiffness_derivatives(&nd, case.blade.n_elements())?;
+        if d.is_empty() {
+            return Err(crate::spec::ValidationErrors::single(
+                "/sensitivities",
+                "the blade's spar declares no design variables to differentiate with respect to",
+            )
+            .into());
+        }
+        d
+    } else {
+        Vec::new()
+    };
+    let (model, modes, parts) =
+        modal_model_with_parts(&case.blade, &case.settings).map_err(failed)?;
     let trimmed = trimmed_response(&case, &model).map_err(failed)?;
     let frequencies: Vec<_> = modes
         .frequencies
@@ -600,7 +683,22 @@ pub fn run_analysis_job(
             "fet_iterations": trimmed.response.info.iterations,
         },
     });
-    let modes = stability(&case, &model, &trimmed).map_err(failed)?;
+    let modes = if derivatives.is_empty() {
+        stability(&case, &model, &trimmed).map_err(failed)?
+    } else {
+        let s = crate::sensitivity::analysis_sensitivities(
+            &case,
+            &model,
+            &modes,
+            &parts,
+            &trimmed,
+            &derivatives,
+            true,
+        )
+        .map_err(failed)?;
+        out["sensitivities"] = sensitivities_json(&s, 10);
+        s.stability.map(|st| st.modes).unwrap_or_default()
+    };
     out["stability"] = json!({
         "modes": modes,
         "steps_per_rev": case.settings.floquet.steps_per_period,

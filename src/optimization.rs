@@ -9,10 +9,12 @@
 //! ```
 //!
 //! Every evaluation is a complete trimmed analysis (section → modes → trim with the periodic
-//! response → hub loads → Floquet). **Gradients are central finite differences of that analysis**
-//! (step `fd_step_deg`, default 0.5°, with the trim converged to 1e-9 so that its residual does not
-//! pollute the difference quotient, §9.5): the exact chain-rule sensitivities of the paper's
-//! Eq. (5) are not implemented yet. Each evaluation therefore costs 1 + 2n analyses.
+//! response → hub loads → Floquet). Gradients are, by default, the exact sensitivities of the
+//! paper's Eq. (5) ([`crate::sensitivity`]: chain rule through the section constants, the modes,
+//! the implicit FET/trim derivative and the Floquet sensitivity ODE), at a fraction of one
+//! analysis. `"gradients": "finite_difference"` switches to central differences of complete
+//! analyses (step `fd_step_deg`, default 0.5°, with the trim converged to 1e-9 so that its
+//! residual does not pollute the quotient, §9.5; 1 + 2n analyses per cycle).
 //!
 //! ```json
 //! {"kind": "optimization", "rotor": {…}, "blade": {"spar": {…, "design_variables": {"theta1": 15}}, …},
@@ -20,15 +22,16 @@
 //!  "design_variables": {"theta1": {"lower": -90, "upper": 90}},
 //!  "constraints": {"frequencies": {"1L": [0.6, 0.8], "1F": [1.08, 1.18], "1T": [2.5, 6.5]},
 //!                  "stability": {"modes": ["1L"], "margin": {"reading": "plain", "sigma_ref": 0.01}}},
-//!  "optimizer": {"max_cycles": 15, "fd_step_deg": 0.5}}
+//!  "optimizer": {"max_cycles": 15, "gradients": "exact"}}
 //! ```
 
-use crate::analysis::{modal_model, stability, trimmed_response};
+use crate::analysis::{modal_model_with_parts, stability, trimmed_response};
 use crate::job::{JobError, JobObserver};
 use crate::optimize::observer::{Observer, ObserverStop, OptimizerState};
 use crate::optimize::problem::{DesignSpace, Evaluation, Problem, ProblemError};
 use crate::optimize::record::IterationRecord;
 use crate::optimize::sao::{self, RunOptions, SaoSettings};
+use crate::sensitivity::analysis_sensitivities;
 use crate::spec::{from_value, ValidationErrors};
 use crate::stability::{evaluate_constraint, DampingMargin};
 use serde::{Deserialize, Serialize};
@@ -91,6 +94,18 @@ impl Default for ConstraintSpec {
     }
 }
 
+/// How the optimizer gets its gradients.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum GradientMethod {
+    /// The exact chain-rule sensitivities of [`crate::sensitivity`] (default).
+    #[default]
+    Exact,
+    /// Central differences of complete analyses with step `fd_step_deg` (for checks and
+    /// debugging: 2n extra analyses per cycle).
+    FiniteDifference,
+}
+
 /// Optimizer settings of the job.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -98,6 +113,7 @@ pub struct OptimizerSpec {
     pub max_cycles: usize,
     pub initial_move_limit_deg: f64,
     pub move_limit_factor: f64,
+    pub gradients: GradientMethod,
     pub fd_step_deg: f64,
 }
 impl Default for OptimizerSpec {
@@ -107,6 +123,7 @@ impl Default for OptimizerSpec {
             max_cycles: s.max_cycles,
             initial_move_limit_deg: s.initial_move_limit,
             move_limit_factor: s.move_limit_factor,
+            gradients: GradientMethod::Exact,
             fd_step_deg: 0.5,
         }
     }
@@ -231,43 +248,104 @@ fn with_design<'a>(
     doc
 }
 
-/// J and the named constraints of one complete analysis at design x (degrees).
-fn analyse(plan: &OptimizationPlan, x: &[f64]) -> Result<(f64, Vec<(String, f64)>), ProblemError> {
+/// One complete analysis at a design: J, the named constraints and, with exact gradients,
+/// their derivatives per degree of each optimized variable.
+struct Point {
+    objective: f64,
+    constraints: Vec<(String, f64)>,
+    gradients: Option<(Vec<f64>, Vec<Vec<f64>>)>,
+}
+
+/// J and the named constraints of one complete analysis at design x (degrees), with their exact
+/// gradients (§9) when `with_gradients`.
+fn analyse(
+    plan: &OptimizationPlan,
+    x: &[f64],
+    with_gradients: bool,
+) -> Result<Point, ProblemError> {
     let doc = with_design(&plan.analysis, plan.names.iter().zip(x));
-    let (_, mut case, _) =
+    let (job, mut case, nd) =
         crate::spec::analysis::case_from_job(&doc).map_err(|e| ProblemError::new(e.to_string()))?;
-    // Tight trim so finite differences of trimmed quantities are not solver noise (§9.5).
-    case.settings.trim.tolerance = case.settings.trim.tolerance.min(1e-9);
+    if plan.optimizer.gradients == GradientMethod::FiniteDifference {
+        // Tight trim so finite differences of trimmed quantities are not solver noise (§9.5).
+        case.settings.trim.tolerance = case.settings.trim.tolerance.min(1e-9);
+    }
     let fail = |e: crate::analysis::AnalysisError| ProblemError::new(format!("{}: {e}", e.code()));
-    let (model, modes) = modal_model(&case.blade, &case.settings).map_err(fail)?;
+    let (model, modes, parts) =
+        modal_model_with_parts(&case.blade, &case.settings).map_err(fail)?;
     let trimmed = trimmed_response(&case, &model).map_err(fail)?;
+    let wants_stability = plan.constraints.stability.is_some();
+    let sens = if with_gradients {
+        let all = job
+            .blade
+            .stiffness_derivatives(&nd, case.blade.n_elements())
+            .map_err(|e| ProblemError::new(e.to_string()))?;
+        // The optimized variables, in the optimizer's order.
+        let derivs =
+            plan.names
+                .iter()
+                .map(|n| {
+                    all.iter().find(|(m, _)| m == n).cloned().ok_or_else(|| {
+                        ProblemError::new(format!("no stiffness derivative for {n}"))
+                    })
+                })
+                .collect::<Result<Vec<_>, _>>()?;
+        Some(
+            analysis_sensitivities(
+                &case,
+                &model,
+                &modes,
+                &parts,
+                &trimmed,
+                &derivs,
+                wants_stability,
+            )
+            .map_err(fail)?,
+        )
+    } else {
+        None
+    };
+    let n = plan.names.len();
     let mut g = Vec::new();
+    let mut dg = Vec::new();
     for (mode, [lo, hi]) in &plan.constraints.frequencies {
-        let w = modes
-            .labels
-            .iter()
-            .position(|l| l == mode)
-            .map(|i| modes.frequencies[i])
-            .ok_or_else(|| {
-                ProblemError::new(format!("mode {mode} not found among {:?}", modes.labels))
-            })?;
+        let i = modes.labels.iter().position(|l| l == mode).ok_or_else(|| {
+            ProblemError::new(format!("mode {mode} not found among {:?}", modes.labels))
+        })?;
+        let w = modes.frequencies[i];
         g.push((format!("{mode}_lower"), 1.0 - w / lo));
         g.push((format!("{mode}_upper"), w / hi - 1.0));
-    }
-    if let Some(s) = &plan.constraints.stability {
-        let floquet = stability(&case, &model, &trimmed).map_err(fail)?;
-        for mode in &s.modes {
-            let m = floquet
-                .iter()
-                .filter(|m| &m.mode == mode)
-                .max_by(|a, b| a.real_part.total_cmp(&b.real_part))
-                .ok_or_else(|| ProblemError::new(format!("Floquet mode {mode} not identified")))?;
-            let c = evaluate_constraint(&s.margin, m, None)
-                .map_err(|e| ProblemError::new(e.to_string()))?;
-            g.push((format!("{mode}_damping"), c.g));
+        if let Some(s) = &sens {
+            let dw = &s.frequencies[i].1;
+            dg.push(dw.iter().map(|d| -d / lo).collect::<Vec<_>>());
+            dg.push(dw.iter().map(|d| d / hi).collect());
         }
     }
-    Ok((trimmed.objective, g))
+    if let Some(spec) = &plan.constraints.stability {
+        let (floquet, floquet_sens) = match sens.as_ref().and_then(|s| s.stability.as_ref()) {
+            Some(st) => (st.modes.clone(), Some(&st.sensitivities)),
+            None => (stability(&case, &model, &trimmed).map_err(fail)?, None),
+        };
+        for mode in &spec.modes {
+            let (k, m) = floquet
+                .iter()
+                .enumerate()
+                .filter(|(_, m)| &m.mode == mode)
+                .max_by(|a, b| a.1.real_part.total_cmp(&b.1.real_part))
+                .ok_or_else(|| ProblemError::new(format!("Floquet mode {mode} not identified")))?;
+            let c = evaluate_constraint(&spec.margin, m, floquet_sens.map(|s| &s[k]))
+                .map_err(|e| ProblemError::new(e.to_string()))?;
+            g.push((format!("{mode}_damping"), c.g));
+            if sens.is_some() {
+                dg.push(c.gradient.unwrap_or_else(|| vec![0.0; n]));
+            }
+        }
+    }
+    Ok(Point {
+        objective: trimmed.objective,
+        constraints: g,
+        gradients: sens.map(|s| (s.objective, dg)),
+    })
 }
 
 struct RotorProblem<'a> {
@@ -276,25 +354,35 @@ struct RotorProblem<'a> {
 
 impl Problem for RotorProblem<'_> {
     fn evaluate(&mut self, x: &[f64]) -> Result<Evaluation, ProblemError> {
-        let (j, g) = analyse(self.plan, x)?;
-        let h = self.plan.optimizer.fd_step_deg;
-        let n = x.len();
-        let mut dj = vec![0.0; n];
-        let mut dg = vec![vec![0.0; n]; g.len()];
-        for i in 0..n {
-            let mut xp = x.to_vec();
-            let mut xm = x.to_vec();
-            xp[i] += h;
-            xm[i] -= h;
-            let (jp, gp) = analyse(self.plan, &xp)?;
-            let (jm, gm) = analyse(self.plan, &xm)?;
-            dj[i] = (jp - jm) / (2.0 * h);
-            for k in 0..g.len() {
-                dg[k][i] = (gp[k].1 - gm[k].1) / (2.0 * h);
+        let exact = self.plan.optimizer.gradients == GradientMethod::Exact;
+        let point = analyse(self.plan, x, exact)?;
+        let (dj, dg) = match point.gradients {
+            Some(grads) => grads,
+            None => {
+                // Central differences of complete analyses (the switchable fallback, §9.5).
+                let h = self.plan.optimizer.fd_step_deg;
+                let n = x.len();
+                let m = point.constraints.len();
+                let mut dj = vec![0.0; n];
+                let mut dg = vec![vec![0.0; n]; m];
+                for i in 0..n {
+                    let mut xp = x.to_vec();
+                    let mut xm = x.to_vec();
+                    xp[i] += h;
+                    xm[i] -= h;
+                    let p = analyse(self.plan, &xp, false)?;
+                    let q = analyse(self.plan, &xm, false)?;
+                    dj[i] = (p.objective - q.objective) / (2.0 * h);
+                    for k in 0..m {
+                        dg[k][i] = (p.constraints[k].1 - q.constraints[k].1) / (2.0 * h);
+                    }
+                }
+                (dj, dg)
             }
-        }
+        };
+        let g = point.constraints;
         Ok(Evaluation {
-            objective: j,
+            objective: point.objective,
             constraint_names: g.iter().map(|(n, _)| n.clone()).collect(),
             constraints: g.into_iter().map(|(_, v)| v).collect(),
             objective_gradient: dj,
@@ -400,7 +488,10 @@ pub fn run_optimization_job(
         "status": result.termination,
         "optimum": {"design": result.design, "analysis": analysis},
         "iterations": result.records,
-        "gradients": "central finite differences of the trimmed analysis",
+        "gradients": match plan.optimizer.gradients {
+            GradientMethod::Exact => "exact (chain rule, implicit FET/trim and Floquet derivatives)",
+            GradientMethod::FiniteDifference => "central finite differences of the trimmed analysis",
+        },
         "message": result.message,
     }))
 }

@@ -193,3 +193,29 @@ fn sensitivities_match_central_differences_on_the_paper_case() {
     assert!(failures.is_empty(), "{failures:#?}");
     assert!((base.sigma_lag - lag_sigma(&st.modes)).abs() < 1e-12);
 }
+
+/// The `analysis` job contract (DESIGN.md §3.3): with `"sensitivities": true` the result carries
+/// `sensitivities.objective`, `.frequencies`, `.damping` per design variable (per degree). Signs
+/// are those verified against differences above at this design: raising any of the ±θ angles
+/// toward 45° stiffens torsion (d ω_1T/dθ > 0) and lowers J.
+#[test]
+fn analysis_job_reports_sensitivities_per_degree() {
+    let mut doc = job([15.0, 30.0, 15.0]);
+    doc["sensitivities"] = json!(true);
+    let r = rotoropt::job::run(&doc, None, &mut rotoropt::job::NullObserver).unwrap();
+    let s = &r["sensitivities"];
+    for n in NAMES {
+        let dj = s["objective"][n].as_f64().unwrap();
+        assert!(dj < 0.0 && dj.is_finite(), "dJ/d{n} = {dj}");
+        assert!(s["frequencies"]["1T"][n].as_f64().unwrap() > 0.0);
+        assert!(s["damping"]["1L"][n].as_f64().unwrap().is_finite());
+        assert!(s["trim"]["theta0_deg"][n].as_f64().unwrap().is_finite());
+    }
+    // A blade without design variables has nothing to differentiate: a validation error that
+    // names the member.
+    let mut plain: Value =
+        serde_json::from_str(include_str!("../examples/analysis_paper.json")).unwrap();
+    plain["sensitivities"] = json!(true);
+    let e = rotoropt::job::run(&plain, None, &mut rotoropt::job::NullObserver).unwrap_err();
+    assert!(e.to_string().contains("/sensitivities"), "{e}");
+}
