@@ -42,6 +42,11 @@ pub trait JobObserver {
     fn on_progress(&mut self, fraction: f64, message: &str);
     /// Checked once per iteration; `true` stops the job with [`JobError::Cancelled`].
     fn is_cancelled(&self) -> bool;
+    /// Seconds since the job (this attempt) started, when the caller keeps a clock: fills the
+    /// records' wall time (the core never reads a clock itself).
+    fn elapsed_s(&self) -> Option<f64> {
+        None
+    }
 }
 
 /// An observer that records nothing and is never cancelled (synchronous evaluation).

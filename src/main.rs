@@ -242,8 +242,34 @@ fn read_json(path: &Path) -> anyhow::Result<Value> {
     })
 }
 
-/// Progress on stderr; iterations as JSON lines on stderr too (stdout carries only the result).
-struct CliObserver;
+/// Progress on stderr: one line per iteration (stdout carries only the result).
+struct CliObserver {
+    started: std::time::Instant,
+}
+
+/// A one-line summary of an iteration record: the optimizer's cycle, J, the worst constraint
+/// and the design; a sweep point's index and objective; else the record itself.
+fn summarize(iteration: u64, record: &Value) -> String {
+    let num = |k: &str| record.get(k).and_then(Value::as_f64);
+    match (num("objective"), record.get("design")) {
+        (Some(j), Some(Value::Object(d))) => {
+            let design: Vec<String> = d
+                .iter()
+                .map(|(k, v)| format!("{k}={:.2}", v.as_f64().unwrap_or(f64::NAN)))
+                .collect();
+            format!(
+                "cycle {iteration}: J = {j:.5e}, max g = {:+.4}, {}{}",
+                num("max_constraint").unwrap_or(f64::NAN),
+                design.join(" "),
+                match record.get("accepted").and_then(Value::as_bool) {
+                    Some(false) => " (rejected)",
+                    _ => "",
+                }
+            )
+        }
+        _ => format!("iteration {iteration}: {record}"),
+    }
+}
 
 impl JobObserver for CliObserver {
     fn on_iteration(
@@ -252,7 +278,7 @@ impl JobObserver for CliObserver {
         record: &Value,
         _: &Value,
     ) -> Result<(), ObserverError> {
-        eprintln!("iteration {iteration}: {record}");
+        eprintln!("{}", summarize(iteration, record));
         Ok(())
     }
     fn on_progress(&mut self, fraction: f64, message: &str) {
@@ -260,6 +286,9 @@ impl JobObserver for CliObserver {
     }
     fn is_cancelled(&self) -> bool {
         false
+    }
+    fn elapsed_s(&self) -> Option<f64> {
+        Some(self.started.elapsed().as_secs_f64())
     }
 }
 
@@ -272,7 +301,15 @@ fn run_and_print(spec: &Value, out: Option<&Path>) -> anyhow::Result<ExitCode> {
         }
         return Ok(ExitCode::from(2));
     }
-    let result = std::panic::catch_unwind(|| job::run(spec, None, &mut CliObserver));
+    let result = std::panic::catch_unwind(|| {
+        job::run(
+            spec,
+            None,
+            &mut CliObserver {
+                started: std::time::Instant::now(),
+            },
+        )
+    });
     match result {
         Ok(Ok(v)) => {
             let text = serde_json::to_string_pretty(&v)?;

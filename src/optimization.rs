@@ -113,6 +113,8 @@ pub struct OptimizerSpec {
     pub max_cycles: usize,
     pub initial_move_limit_deg: f64,
     pub move_limit_factor: f64,
+    /// A design counts as feasible when every g ≤ this (CONMIN-style constraint thickness).
+    pub feasibility_tolerance: f64,
     pub gradients: GradientMethod,
     pub fd_step_deg: f64,
 }
@@ -123,6 +125,7 @@ impl Default for OptimizerSpec {
             max_cycles: s.max_cycles,
             initial_move_limit_deg: s.initial_move_limit,
             move_limit_factor: s.move_limit_factor,
+            feasibility_tolerance: s.feasibility_tolerance,
             gradients: GradientMethod::Exact,
             fd_step_deg: 0.5,
         }
@@ -203,6 +206,9 @@ pub fn plan(spec: &Value) -> Result<OptimizationPlan, ValidationErrors> {
     let o = &members.optimizer;
     if !(1..=100).contains(&o.max_cycles) {
         e.push("/optimizer/max_cycles", "must be between 1 and 100");
+    }
+    if !(o.feasibility_tolerance.is_finite() && (0.0..=0.1).contains(&o.feasibility_tolerance)) {
+        e.push("/optimizer/feasibility_tolerance", "must be in [0, 0.1]");
     }
     if !(o.fd_step_deg.is_finite() && o.fd_step_deg > 0.0 && o.fd_step_deg <= 5.0) {
         e.push("/optimizer/fd_step_deg", "must be in (0, 5] degrees");
@@ -408,7 +414,12 @@ impl Observer for Bridge<'_> {
     ) -> Result<(), ObserverStop> {
         let i = record.iteration as u64;
         if self.skip_through.is_none_or(|s| i > s) {
-            let rec = serde_json::to_value(record).unwrap_or(Value::Null);
+            let mut rec = serde_json::to_value(record).unwrap_or(Value::Null);
+            if record.wall_time_s.is_none() {
+                if let Some(t) = self.job.elapsed_s() {
+                    rec["wall_time_s"] = serde_json::json!(t);
+                }
+            }
             let st = serde_json::to_value(state).unwrap_or(Value::Null);
             if let Err(e) = self.job.on_iteration(i, &rec, &st) {
                 self.error = Some(e.into());
@@ -442,6 +453,7 @@ pub fn run_optimization_job(
         max_cycles: plan.optimizer.max_cycles,
         initial_move_limit: plan.optimizer.initial_move_limit_deg,
         move_limit_factor: plan.optimizer.move_limit_factor,
+        feasibility_tolerance: plan.optimizer.feasibility_tolerance,
         ..SaoSettings::default()
     };
     let skip_through = resume.as_ref().map(|r| r.iteration);

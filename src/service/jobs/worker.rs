@@ -157,6 +157,7 @@ async fn run_claimed(
         shutting_down: shutting_down.clone(),
         delay: ctx.iteration_delay,
         last_progress: None,
+        started: Instant::now(),
     };
     let runner = ctx.runner.clone();
     let spec = job.spec.clone();
@@ -263,6 +264,7 @@ struct DbObserver {
     shutting_down: Arc<AtomicBool>,
     delay: Duration,
     last_progress: Option<Instant>,
+    started: Instant,
 }
 
 impl JobObserver for DbObserver {
@@ -326,6 +328,9 @@ impl JobObserver for DbObserver {
         }
     }
 
+    fn elapsed_s(&self) -> Option<f64> {
+        Some(self.started.elapsed().as_secs_f64())
+    }
     fn is_cancelled(&self) -> bool {
         self.cancel.load(Ordering::SeqCst)
             || self.lost.load(Ordering::SeqCst)

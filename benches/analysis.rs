@@ -1,0 +1,105 @@
+//! The paper's case (Table 1 rotor, uncoupled spar at (15°, 30°, 15°), μ = 0.3, C_T/σ = 0.07;
+//! examples/optimization_uncoupled.json): what one optimization cycle costs.
+//!
+//! - `analysis/modal_model`: section constants already known; blade assembly at the basis pitch
+//!   and at the 17 pitch-interpolation nodes, modes, modal model.
+//! - `analysis/trimmed_response`: the coupled trim with the FET response and hub loads
+//!   (the "one trimmed response" target, ≤ 10 ms).
+//! - `analysis/stability`: Floquet analysis about the trim.
+//! - `gradient/exact`: dJ, dω (all modes), dσ for the 3 design variables (PHYSICS.md §9) on top
+//!   of a completed analysis — the target is ≤ 0.5 × one analysis and ≥ 5× cheaper than
+//!   central differences.
+//! - `gradient/central_differences`: 2 × 3 complete analyses (section → modal model → trim →
+//!   stability), the alternative the exact gradient replaces, measured in the same run.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use rotoropt::analysis::{modal_model_with_parts, stability, trimmed_response};
+use rotoropt::sensitivity::analysis_sensitivities;
+use rotoropt::spec::analysis::case_from_job;
+use serde_json::{json, Value};
+use std::hint::black_box;
+
+fn job(theta: [f64; 3]) -> Value {
+    let mut v: Value =
+        serde_json::from_str(include_str!("../examples/optimization_uncoupled.json")).unwrap();
+    let o = v.as_object_mut().unwrap();
+    for k in ["design_variables", "constraints", "optimizer"] {
+        o.remove(k);
+    }
+    o.insert("kind".into(), json!("analysis"));
+    for (n, t) in ["theta1", "theta2", "theta3"].iter().zip(theta) {
+        v["blade"]["spar"]["design_variables"][n] = json!(t);
+    }
+    v
+}
+
+/// One complete analysis from the job document: J and the 1L exponent.
+fn full_analysis(theta: [f64; 3]) -> (f64, f64) {
+    let (_, case, _) = case_from_job(&job(theta)).unwrap();
+    let (model, _, _) = modal_model_with_parts(&case.blade, &case.settings).unwrap();
+    let trimmed = trimmed_response(&case, &model).unwrap();
+    let f = stability(&case, &model, &trimmed).unwrap();
+    (trimmed.objective, f[0].real_part)
+}
+
+fn bench(c: &mut Criterion) {
+    let theta = [15.0, 30.0, 15.0];
+    let (spec, case, nd) = case_from_job(&job(theta)).unwrap();
+    let derivs = spec
+        .blade
+        .stiffness_derivatives(&nd, case.blade.n_elements())
+        .unwrap();
+    let (model, modes, parts) = modal_model_with_parts(&case.blade, &case.settings).unwrap();
+    let trimmed = trimmed_response(&case, &model).unwrap();
+
+    let mut g = c.benchmark_group("analysis");
+    g.sample_size(20);
+    g.bench_function("modal_model", |b| {
+        b.iter(|| modal_model_with_parts(black_box(&case.blade), &case.settings).unwrap())
+    });
+    g.bench_function("trimmed_response", |b| {
+        b.iter(|| trimmed_response(black_box(&case), &model).unwrap())
+    });
+    g.bench_function("stability", |b| {
+        b.iter(|| stability(black_box(&case), &model, &trimmed).unwrap())
+    });
+    g.bench_function("complete_from_job", |b| {
+        b.iter(|| full_analysis(black_box(theta)))
+    });
+    g.finish();
+
+    let mut g = c.benchmark_group("gradient");
+    g.sample_size(10);
+    g.bench_function("exact", |b| {
+        b.iter(|| {
+            analysis_sensitivities(
+                black_box(&case),
+                &model,
+                &modes,
+                &parts,
+                &trimmed,
+                &derivs,
+                true,
+            )
+            .unwrap()
+        })
+    });
+    g.bench_function("central_differences", |b| {
+        b.iter(|| {
+            let h = 0.5;
+            let mut d = [0.0; 3];
+            for (k, dk) in d.iter_mut().enumerate() {
+                let mut tp = theta;
+                let mut tm = theta;
+                tp[k] += h;
+                tm[k] -= h;
+                *dk = (full_analysis(tp).0 - full_analysis(tm).0) / (2.0 * h);
+            }
+            black_box(d)
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
