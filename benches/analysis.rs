@@ -11,6 +11,8 @@
 //!   central differences.
 //! - `gradient/central_differences`: 2 × 3 complete analyses (section → modal model → trim →
 //!   stability), the alternative the exact gradient replaces, measured in the same run.
+//! - `optimization/uncoupled_study`: the complete `optimization` job of
+//!   examples/optimization_uncoupled.json (target ≤ 2 s).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use rotoropt::analysis::{modal_model_with_parts, stability, trimmed_response};
@@ -84,6 +86,20 @@ fn bench(c: &mut Criterion) {
             .unwrap()
         })
     });
+    g.bench_function("exact_without_stability", |b| {
+        b.iter(|| {
+            analysis_sensitivities(
+                black_box(&case),
+                &model,
+                &modes,
+                &parts,
+                &trimmed,
+                &derivs,
+                false,
+            )
+            .unwrap()
+        })
+    });
     g.bench_function("central_differences", |b| {
         b.iter(|| {
             let h = 0.5;
@@ -96,6 +112,17 @@ fn bench(c: &mut Criterion) {
                 *dk = (full_analysis(tp).0 - full_analysis(tm).0) / (2.0 * h);
             }
             black_box(d)
+        })
+    });
+    g.finish();
+
+    let study: Value =
+        serde_json::from_str(include_str!("../examples/optimization_uncoupled.json")).unwrap();
+    let mut g = c.benchmark_group("optimization");
+    g.sample_size(10);
+    g.bench_function("uncoupled_study", |b| {
+        b.iter(|| {
+            rotoropt::job::run(black_box(&study), None, &mut rotoropt::job::NullObserver).unwrap()
         })
     });
     g.finish();

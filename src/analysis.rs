@@ -344,10 +344,34 @@ pub fn initial_trim(case: &Case) -> Vec<f64> {
     vec![theta0, theta1c, theta1s, alpha_s, 0.0, lambda]
 }
 
+/// Where a trim starts: the unknowns, the FET nodal vector and (optionally) the trim Jacobian
+/// of a converged neighbouring solution (e.g. the previous design of an optimization).
+#[derive(Debug, Clone)]
+pub struct TrimStart {
+    pub unknowns: Vec<f64>,
+    pub xi: DVector<f64>,
+    pub jacobian: Option<DMatrix<f64>>,
+}
+
 /// Solve the coupled trim (§7) and return the trimmed response.
 pub fn trimmed_response(case: &Case, model: &ModalModel) -> Result<TrimmedResponse, AnalysisError> {
+    trimmed_response_from(case, model, None)
+}
+
+/// [`trimmed_response`] from `start` when given (unknowns, warm FET state, Jacobian), else from
+/// the rigid-blade estimate of [`initial_trim`] with a forward-difference Jacobian.
+pub fn trimmed_response_from(
+    case: &Case,
+    model: &ModalModel,
+    start: Option<&TrimStart>,
+) -> Result<TrimmedResponse, AnalysisError> {
     let n_xi = 4 * case.settings.fet.time_elements * model.labels.len();
-    let warm = RefCell::new(DVector::<f64>::zeros(n_xi));
+    let start = start.filter(|s| s.unknowns.len() == 6 && s.xi.len() == n_xi);
+    let warm = RefCell::new(
+        start
+            .map(|s| s.xi.clone())
+            .unwrap_or_else(|| DVector::<f64>::zeros(n_xi)),
+    );
     let k = case.vehicle.coefficient_to_load();
     let mu = case.vehicle.advance_ratio;
     let residual = |x: &[f64]| -> Result<Vec<f64>, AnalysisError> {
@@ -360,32 +384,36 @@ pub fn trimmed_response(case: &Case, model: &ModalModel) -> Result<TrimmedRespon
         r.push(lambda - mu * x[3].tan() - ct / (2.0 * (mu * mu + lambda * lambda).sqrt()));
         Ok(r)
     };
-    let x0 = initial_trim(case);
-    let (x, info) = trim::solve(residual, &x0, &case.settings.trim).map_err(|e| match e {
-        TrimError::Analysis(a) => a,
-        TrimError::NotConverged {
-            iterations,
-            residual,
-            ..
-        } => AnalysisError::Trim {
-            message: format!("trim did not converge in {iterations} iterations"),
-            residual,
-            iterations,
-        },
-        TrimError::SingularJacobian { iteration } => AnalysisError::Trim {
-            message: "trim Jacobian is singular".into(),
-            residual: vec![],
-            iterations: iteration,
-        },
-        TrimError::NonFinite {
-            iteration,
-            residual,
-        } => AnalysisError::Trim {
-            message: "trim residual is not finite".into(),
-            residual,
-            iterations: iteration,
-        },
-    })?;
+    let x0 = start
+        .map(|s| s.unknowns.clone())
+        .unwrap_or_else(|| initial_trim(case));
+    let jacobian = start.and_then(|s| s.jacobian.clone());
+    let (x, info) = trim::solve_with_jacobian(residual, &x0, &case.settings.trim, jacobian)
+        .map_err(|e| match e {
+            TrimError::Analysis(a) => a,
+            TrimError::NotConverged {
+                iterations,
+                residual,
+                ..
+            } => AnalysisError::Trim {
+                message: format!("trim did not converge in {iterations} iterations"),
+                residual,
+                iterations,
+            },
+            TrimError::SingularJacobian { iteration } => AnalysisError::Trim {
+                message: "trim Jacobian is singular".into(),
+                residual: vec![],
+                iterations: iteration,
+            },
+            TrimError::NonFinite {
+                iteration,
+                residual,
+            } => AnalysisError::Trim {
+                message: "trim residual is not finite".into(),
+                residual,
+                iterations: iteration,
+            },
+        })?;
     let ev = evaluate(case, model, &x, &warm.borrow())?;
     let objective = objective(&ev.hub.amplitude, true);
     Ok(TrimmedResponse {

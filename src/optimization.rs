@@ -25,7 +25,7 @@
 //!  "optimizer": {"max_cycles": 15, "gradients": "exact"}}
 //! ```
 
-use crate::analysis::{modal_model_with_parts, stability, trimmed_response};
+use crate::analysis::{modal_model_with_parts, stability, trimmed_response_from, TrimStart};
 use crate::job::{JobError, JobObserver};
 use crate::optimize::observer::{Observer, ObserverStop, OptimizerState};
 use crate::optimize::problem::{DesignSpace, Evaluation, Problem, ProblemError};
@@ -260,6 +260,8 @@ struct Point {
     objective: f64,
     constraints: Vec<(String, f64)>,
     gradients: Option<(Vec<f64>, Vec<Vec<f64>>)>,
+    /// The converged trim, to start the next design's trim from.
+    trim: TrimStart,
 }
 
 /// J and the named constraints of one complete analysis at design x (degrees), with their exact
@@ -268,6 +270,7 @@ fn analyse(
     plan: &OptimizationPlan,
     x: &[f64],
     with_gradients: bool,
+    start: Option<&TrimStart>,
 ) -> Result<Point, ProblemError> {
     let doc = with_design(&plan.analysis, plan.names.iter().zip(x));
     let (job, mut case, nd) =
@@ -279,7 +282,7 @@ fn analyse(
     let fail = |e: crate::analysis::AnalysisError| ProblemError::new(format!("{}: {e}", e.code()));
     let (model, modes, parts) =
         modal_model_with_parts(&case.blade, &case.settings).map_err(fail)?;
-    let trimmed = trimmed_response(&case, &model).map_err(fail)?;
+    let trimmed = trimmed_response_from(&case, &model, start).map_err(fail)?;
     let wants_stability = plan.constraints.stability.is_some();
     let sens = if with_gradients {
         let all = job
@@ -347,21 +350,31 @@ fn analyse(
             }
         }
     }
+    let trim = TrimStart {
+        unknowns: trimmed.trim_unknowns(),
+        xi: trimmed.response.xi(),
+        jacobian: sens.as_ref().map(|s| s.trim_jacobian.clone()),
+    };
     Ok(Point {
         objective: trimmed.objective,
         constraints: g,
         gradients: sens.map(|s| (s.objective, dg)),
+        trim,
     })
 }
 
 struct RotorProblem<'a> {
     plan: &'a OptimizationPlan,
+    /// The last converged trim with its exact Jacobian: each design's trim starts from its
+    /// neighbour's (a few analyses instead of a cold start's dozen).
+    start: Option<TrimStart>,
 }
 
 impl Problem for RotorProblem<'_> {
     fn evaluate(&mut self, x: &[f64]) -> Result<Evaluation, ProblemError> {
         let exact = self.plan.optimizer.gradients == GradientMethod::Exact;
-        let point = analyse(self.plan, x, exact)?;
+        let point = analyse(self.plan, x, exact, self.start.as_ref())?;
+        self.start = Some(point.trim.clone());
         let (dj, dg) = match point.gradients {
             Some(grads) => grads,
             None => {
@@ -376,8 +389,8 @@ impl Problem for RotorProblem<'_> {
                     let mut xm = x.to_vec();
                     xp[i] += h;
                     xm[i] -= h;
-                    let p = analyse(self.plan, &xp, false)?;
-                    let q = analyse(self.plan, &xm, false)?;
+                    let p = analyse(self.plan, &xp, false, self.start.as_ref())?;
+                    let q = analyse(self.plan, &xm, false, self.start.as_ref())?;
                     dj[i] = (p.objective - q.objective) / (2.0 * h);
                     for k in 0..m {
                         dg[k][i] = (p.constraints[k].1 - q.constraints[k].1) / (2.0 * h);
@@ -464,7 +477,10 @@ pub fn run_optimization_job(
         cancelled: false,
         error: None,
     };
-    let problem = RotorProblem { plan: &plan };
+    let problem = RotorProblem {
+        plan: &plan,
+        start: None,
+    };
     let outcome = match resume {
         Some(r) => {
             let state: OptimizerState =

@@ -173,11 +173,14 @@ impl<T: Scalar> PitchInterpolant<T> {
         let mut den = T::zero();
         for j in 0..self.nodes.len() {
             let a = (theta - self.nodes[j]).recip() * self.weights[j];
-            num += self.values[j].map(|v| v * a);
+            for (dst, v) in num.iter_mut().zip(self.values[j].iter()) {
+                *dst += *v * a;
+            }
             den += a;
         }
         let inv = den.recip();
-        num.map(|v| v * inv)
+        num.iter_mut().for_each(|v| *v *= inv);
+        num
     }
 }
 

@@ -110,6 +110,9 @@ const DISP_ROWS: [usize; 6] = [row::U, row::V, row::V_X, row::W, row::W_X, row::
 const RATE_ROWS: [usize; 5] = [row::U, row::V, row::W, row::W_X, row::PHI];
 const OUT_ROWS: [usize; 4] = [row::U, row::V, row::W, row::PHI];
 
+/// Basis sizes up to this use the stack-allocated rank-4 tangent update in the force.
+const MAX_LOCAL_MODES: usize = 16;
+
 /// Number of local kinematic variables carried as dual components.
 const NLOC: usize = 11;
 /// The local tangent type: eleven derivative components over the scalar T.
@@ -266,6 +269,10 @@ impl PeriodicSystem for RotorSystem<'_> {
         let (f, df_dp, df_dpdot) = self.force_generic(psi, p, pdot);
         ForceEval { f, df_dp, df_dpdot }
     }
+
+    fn force_value(&self, psi: f64, p: &DVector<f64>, pdot: &DVector<f64>) -> DVector<f64> {
+        RotorSystem::force_value(self, psi, p, pdot)
+    }
 }
 
 impl<T: Scalar> RotorSystem<'_, T> {
@@ -302,34 +309,61 @@ impl<T: Scalar> RotorSystem<'_, T> {
             );
             let loads = Self::distributed(pt, tc, [l.px.re, l.py.re, l.pz.re, l.q_phi.re]);
             let grads = [&l.px.eps, &l.py.eps, &l.pz.eps, &l.q_phi.eps];
+            // ∂F/∂p += w S_outᵀ (G_disp S_disp), ∂F/∂ṗ += w S_outᵀ (G_rate S_rate): first the
+            // 4 × n products a = G S_in (each output load's gradient over the modal
+            // coordinates), then the rank-4 update — 4·11·n + 8·n² operations instead of
+            // 4·11·n² for the term-by-term sum.
+            let mut a_disp = [[T::zero(); MAX_LOCAL_MODES]; 4];
+            let mut a_rate = [[T::zero(); MAX_LOCAL_MODES]; 4];
+            let wide = n > MAX_LOCAL_MODES;
             for (o, &r_out) in OUT_ROWS.iter().enumerate() {
                 let s_out = pt.shapes.row(r_out);
                 for i in 0..n {
                     f[i] += s_out[i] * loads[o] * pt.weight;
                 }
                 let g = grads[o].unwrap_generic(Const::<NLOC>, nalgebra::U1);
-                for (k, &r_in) in DISP_ROWS.iter().enumerate() {
-                    if g[k] == T::zero() {
-                        continue;
-                    }
-                    let s_in = pt.shapes.row(r_in);
-                    for i in 0..n {
-                        let a = s_out[i] * g[k] * pt.weight;
-                        for j in 0..n {
-                            df_dp[(i, j)] += a * s_in[j];
+                if wide {
+                    // Rare (more than MAX_LOCAL_MODES modes): the term-by-term sum.
+                    for (k, &r_in) in DISP_ROWS.iter().enumerate() {
+                        let s_in = pt.shapes.row(r_in);
+                        for i in 0..n {
+                            let a = s_out[i] * g[k] * pt.weight;
+                            for j in 0..n {
+                                df_dp[(i, j)] += a * s_in[j];
+                            }
                         }
+                    }
+                    for (k, &r_in) in RATE_ROWS.iter().enumerate() {
+                        let s_in = pt.shapes.row(r_in);
+                        for i in 0..n {
+                            let a = s_out[i] * g[6 + k] * pt.weight;
+                            for j in 0..n {
+                                df_dpdot[(i, j)] += a * s_in[j];
+                            }
+                        }
+                    }
+                    continue;
+                }
+                for (k, &r_in) in DISP_ROWS.iter().enumerate() {
+                    let gk = g[k] * pt.weight;
+                    for j in 0..n {
+                        a_disp[o][j] += gk * pt.shapes[(r_in, j)];
                     }
                 }
                 for (k, &r_in) in RATE_ROWS.iter().enumerate() {
-                    let gk = g[6 + k];
-                    if gk == T::zero() {
-                        continue;
+                    let gk = g[6 + k] * pt.weight;
+                    for j in 0..n {
+                        a_rate[o][j] += gk * pt.shapes[(r_in, j)];
                     }
-                    let s_in = pt.shapes.row(r_in);
+                }
+            }
+            if !wide {
+                for (o, &r_out) in OUT_ROWS.iter().enumerate() {
                     for i in 0..n {
-                        let a = s_out[i] * gk * pt.weight;
+                        let si = pt.shapes[(r_out, i)];
                         for j in 0..n {
-                            df_dpdot[(i, j)] += a * s_in[j];
+                            df_dp[(i, j)] += si * a_disp[o][j];
+                            df_dpdot[(i, j)] += si * a_rate[o][j];
                         }
                     }
                 }

@@ -44,6 +44,9 @@ pub struct AnalysisSensitivities {
     pub trim: Vec<[f64; response::TRIM_UNKNOWNS]>,
     /// Floquet modes and dσ, dζ, dω per mode (when asked).
     pub stability: Option<StabilitySensitivity>,
+    /// The exact trim Jacobian ∂r/∂x at the solution (6 × 6), a warm start for a neighbouring
+    /// design's trim.
+    pub trim_jacobian: nalgebra::DMatrix<f64>,
 }
 
 /// The exact sensitivities of a trimmed analysis for the named section-stiffness derivatives.
@@ -73,8 +76,8 @@ pub fn analysis_sensitivities(
             ModalTangent::new(blade, model, parts, &per)
         })
         .collect::<Result<Vec<_>, _>>()?;
-    let state = TrimmedState::new(case, model, trimmed);
-    let tangents = state.design_tangents(&modal)?;
+    let state = TrimmedState::new(case, model, trimmed)?;
+    let (trim_jacobian, tangents) = state.design_tangents(&modal)?;
     let stability = if with_stability {
         Some(stability_sensitivities(
             case, model, trimmed, &modal, &tangents,
@@ -88,5 +91,6 @@ pub fn analysis_sensitivities(
         frequencies,
         trim: tangents.iter().map(|t| t.unknowns).collect(),
         stability,
+        trim_jacobian,
     })
 }

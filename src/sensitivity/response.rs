@@ -21,6 +21,7 @@
 
 use super::modal::ModalTangent;
 use crate::analysis::{flight_condition, AnalysisError, Case, TrimmedResponse};
+use crate::linalg::DenseLu;
 use crate::loads::force_summation::root_loads_generic;
 use crate::loads::hub::{hub_harmonics, RootLoads};
 use crate::response::fet::{residual_generic, FetError, FetSolution};
@@ -74,19 +75,26 @@ pub struct TrimmedState<'a> {
     trimmed: &'a TrimmedResponse,
     x: Vec<f64>,
     xi: DVector<f64>,
-    jacobian: nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>,
+    jacobian: DenseLu,
 }
 
 impl<'a> TrimmedState<'a> {
-    pub fn new(case: &'a Case, model: &'a ModalModel, trimmed: &'a TrimmedResponse) -> Self {
-        Self {
+    pub fn new(
+        case: &'a Case,
+        model: &'a ModalModel,
+        trimmed: &'a TrimmedResponse,
+    ) -> Result<Self, AnalysisError> {
+        let jacobian = DenseLu::new(trimmed.response.jacobian()).ok_or(AnalysisError::Response(
+            FetError::SingularJacobian { iteration: 0 },
+        ))?;
+        Ok(Self {
             case,
             model,
             trimmed,
             x: trimmed.trim_unknowns(),
             xi: trimmed.response.xi(),
-            jacobian: trimmed.response.jacobian().clone().lu(),
-        }
+            jacobian,
+        })
     }
 
     fn lifted_unknowns(&self, dx: &[f64; TRIM_UNKNOWNS]) -> Vec<Dual64> {
@@ -212,13 +220,14 @@ impl<'a> TrimmedState<'a> {
         Ok((jx, dirs))
     }
 
-    /// The total derivative of the trimmed solution along each design direction.
+    /// The exact trim Jacobian and the total derivative of the trimmed solution along each
+    /// design direction.
     pub fn design_tangents(
         &self,
         tangents: &[ModalTangent],
-    ) -> Result<Vec<TrimmedTangent>, AnalysisError> {
+    ) -> Result<(DMatrix<f64>, Vec<TrimmedTangent>), AnalysisError> {
         let (jx, dirs) = self.trim_directions()?;
-        let lu = jx.lu();
+        let lu = jx.clone().lu();
         let amplitude = &self.trimmed.hub;
         let mut out = Vec::with_capacity(tangents.len());
         for t in tangents {
@@ -247,7 +256,7 @@ impl<'a> TrimmedState<'a> {
                 objective,
             });
         }
-        Ok(out)
+        Ok((jx, out))
     }
 }
 

@@ -140,6 +140,14 @@ pub fn case_from_job(spec: &Value) -> Result<(AnalysisJob, Case, Nondim), Valida
     };
     let mut settings = job.settings.clone().unwrap_or_default();
     settings.fet.time_elements = nt;
+    if let Err(crate::response::FetError::InvalidSettings { field, reason }) =
+        settings.fet.validate()
+    {
+        return Err(ValidationErrors::single(
+            format!("/settings/fet/{field}"),
+            reason,
+        ));
+    }
     if let Some(n) = job.discretization.trim_modes {
         if n == 0 || n > settings.trim_modes.len() {
             return Err(ValidationErrors::single(

@@ -118,6 +118,7 @@ pub fn floquet_eigen(phi: &DMatrix<f64>) -> Result<FloquetEigen, StabilityError>
         return Err(StabilityError::NonFinite { psi: PERIOD });
     }
     let a = Mat::<f64>::from_fn(n, n, |i, j| phi[(i, j)]);
+    crate::linalg::sequential();
     let eig = faer::linalg::solvers::Eigen::new_from_real(a.as_ref())
         .map_err(|_| StabilityError::EigenNoConvergence)?;
     let s = eig.S();

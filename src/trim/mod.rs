@@ -9,4 +9,4 @@ pub mod equilibrium;
 pub mod newton;
 
 pub use equilibrium::{residual, TrimVariables, Vehicle};
-pub use newton::{solve, TrimError, TrimInfo, TrimSettings};
+pub use newton::{solve, solve_with_jacobian, TrimError, TrimInfo, TrimSettings};

@@ -73,9 +73,21 @@ fn max_abs(r: &DVector<f64>) -> f64 {
 /// solved together with them). `residual` runs the coupled analysis at x (it may keep its own
 /// warm-start state between calls) and must return as many residuals as unknowns.
 pub fn solve<E>(
+    residual: impl FnMut(&[f64]) -> Result<Vec<f64>, E>,
+    x0: &[f64],
+    settings: &TrimSettings,
+) -> Result<(Vec<f64>, TrimInfo), TrimError<E>> {
+    solve_with_jacobian(residual, x0, settings, None)
+}
+
+/// [`solve`] starting from a known Jacobian ∂r/∂x at (or near) `x0` — e.g. the exact trim
+/// Jacobian of a neighbouring design in an optimization — instead of building one by forward
+/// differences (n analyses). Broyden updates follow as usual; `full_newton` ignores it.
+pub fn solve_with_jacobian<E>(
     mut residual: impl FnMut(&[f64]) -> Result<Vec<f64>, E>,
     x0: &[f64],
     settings: &TrimSettings,
+    initial_jacobian: Option<DMatrix<f64>>,
 ) -> Result<(Vec<f64>, TrimInfo), TrimError<E>> {
     let n = x0.len();
     let h = settings.perturbation_deg.to_radians();
@@ -93,7 +105,9 @@ pub fn solve<E>(
     };
     let mut r = eval(&x, 0)?;
     evaluations += 1;
-    let mut jac: Option<DMatrix<f64>> = None;
+    let mut jac: Option<DMatrix<f64>> = initial_jacobian.filter(|j| {
+        j.shape() == (n, n) && j.iter().all(|v| v.is_finite()) && !settings.full_newton
+    });
     for iteration in 0..settings.max_iterations {
         if max_abs(&r) < settings.tolerance {
             let info = TrimInfo {
