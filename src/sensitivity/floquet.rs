@@ -91,12 +91,19 @@ pub fn stability_sensitivities(
         n_params,
         |psi: f64, a: &mut DMatrix<f64>, da: &mut [DMatrix<f64>]| {
             let (p, pd) = response.state(psi);
-            a.copy_from(&linear_matrix(&system, &index, &mass_inv, psi, &p, &pd));
+            if n_params == 0 {
+                a.copy_from(&linear_matrix(&system, &index, &mass_inv, psi, &p, &pd));
+                return;
+            }
             for k in 0..n_params {
                 let (dp, dpd) = tangents[k].state(psi);
                 let pk = lift_vector::<Dual64>(&p, Some(&dp));
                 let pdk = lift_vector::<Dual64>(&pd, Some(&dpd));
                 let ak = linear_matrix(&systems[k], &index, &inverses[k], psi, &pk, &pdk);
+                if k == 0 {
+                    // The real part of a dual evaluation is A itself (same arithmetic).
+                    a.copy_from(&ak.map(|v| v.re));
+                }
                 da[k].copy_from(&ak.map(|v| v.eps));
             }
         },
