@@ -10,13 +10,16 @@
 //! read as outer dimensions (the CSC90 specimen is 0.953 × 0.537 in outside; the 0.530 in of
 //! [YU2012] is taken as given).
 //!
-//! Published (VABS, Timoshenko 6×6): S11 = 1.437e6 lb, S14 = 1.074e5 lb·in, S25 = −5.201e4 lb·in,
-//! S36 = −5.635e4 lb·in, S22 = 9.026e4 lb, S33 = 3.941e4 lb. The stored copy of the page is
-//! truncated after S44's first digit, so GJ and the bending stiffnesses are **not** compared
-//! here (no value is invented for them). For a CUS box S12 = S13 = S24 = S34 = 0, so S11 and S14
-//! are also the shear-condensed (classical) values, and are compared with the hybrid model's
-//! condensed K_cl, ±5 % (PHYSICS §2.6). |S25| and |S36| are compared with ±15 %; their signs
-//! depend on axis and ply-angle conventions (§0.4), so only magnitudes are compared.
+//! Published (VABS, Timoshenko 6×6, "Reference [YU2012]" column of the PreVABS example
+//! `share/examples/ex_box/README.md`, repository wenbinyugroup/prevabs): S11 = 1.437e6 lb,
+//! S14 = 1.074e5 lb·in, S25 = −5.201e4 lb·in, S36 = −5.635e4 lb·in, S22 = 9.027e4 lb,
+//! S33 = 3.943e4 lb, S44 = 1.679e4 lb·in², S55 = 6.621e4 lb·in², S66 = 1.725e5 lb·in².
+//! For a CUS box S12 = S13 = S24 = S34 = 0, so S11, S14 and S44 are also the shear-condensed
+//! (classical) values, and are compared with the hybrid model's condensed K_cl, ±5 % (PHYSICS
+//! §2.6). Bending is compared only in condensed form (§2.6): the published classical values
+//! follow from the published 6×6 in closed form, EI_cl = S55 − S25²/S22 = 3.624e4 lb·in² (flap)
+//! and S66 − S36²/S33 = 9.197e4 lb·in² (lag). |S25| and |S36| are compared with ±15 %; their
+//! signs depend on axis and ply-angle conventions (§0.4), so only magnitudes are compared.
 
 use rotoropt::section::{evaluate, SectionOptions, SparSpec};
 use serde_json::json;
@@ -61,6 +64,20 @@ fn t2_5_cus_box_against_vabs_yu2012() {
         1.074e5 * LBF * IN,
         0.05,
         "|K14| (condensed)",
+    );
+    within(kcl[(1, 1)], 1.679e4 * LBF * IN * IN, 0.05, "GJ (condensed)");
+    let (s22, s33, s25, s36, s55, s66) = (9.027e4, 3.943e4, 5.201e4, 5.635e4, 6.621e4, 1.725e5);
+    within(
+        kcl[(2, 2)],
+        (s55 - s25 * s25 / s22) * LBF * IN * IN,
+        0.05,
+        "EI_flap (condensed)",
+    );
+    within(
+        kcl[(3, 3)],
+        (s66 - s36 * s36 / s33) * LBF * IN * IN,
+        0.05,
+        "EI_lag (condensed)",
     );
     within(k[(1, 4)].abs(), 5.201e4 * LBF * IN, 0.15, "|K25|");
     within(k[(2, 5)].abs(), 5.635e4 * LBF * IN, 0.15, "|K36|");
