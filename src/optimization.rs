@@ -392,8 +392,8 @@ impl Problem for RotorProblem<'_> {
                     let p = analyse(self.plan, &xp, false, self.start.as_ref())?;
                     let q = analyse(self.plan, &xm, false, self.start.as_ref())?;
                     dj[i] = (p.objective - q.objective) / (2.0 * h);
-                    for k in 0..m {
-                        dg[k][i] = (p.constraints[k].1 - q.constraints[k].1) / (2.0 * h);
+                    for (k, row) in dg.iter_mut().enumerate() {
+                        row[i] = (p.constraints[k].1 - q.constraints[k].1) / (2.0 * h);
                     }
                 }
                 (dj, dg)

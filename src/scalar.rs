@@ -83,7 +83,8 @@ pub fn cholesky_solve<T: Scalar>(a: &DMatrix<T>, b: &DMatrix<T>) -> Option<DMatr
         for k in 0..j {
             d -= l[(j, k)] * l[(j, k)];
         }
-        if !(d.value() > 0.0) {
+        // Not `d <= 0`: a NaN pivot must fail too.
+        if d.value().is_nan() || d.value() <= 0.0 {
             return None;
         }
         let djj = d.sqrt();

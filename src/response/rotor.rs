@@ -346,14 +346,14 @@ impl<T: Scalar> RotorSystem<'_, T> {
                 }
                 for (k, &r_in) in DISP_ROWS.iter().enumerate() {
                     let gk = g[k] * pt.weight;
-                    for j in 0..n {
-                        a_disp[o][j] += gk * pt.shapes[(r_in, j)];
+                    for (j, a) in a_disp[o].iter_mut().enumerate().take(n) {
+                        *a += gk * pt.shapes[(r_in, j)];
                     }
                 }
                 for (k, &r_in) in RATE_ROWS.iter().enumerate() {
                     let gk = g[6 + k] * pt.weight;
-                    for j in 0..n {
-                        a_rate[o][j] += gk * pt.shapes[(r_in, j)];
+                    for (j, a) in a_rate[o].iter_mut().enumerate().take(n) {
+                        *a += gk * pt.shapes[(r_in, j)];
                     }
                 }
             }
