@@ -115,6 +115,9 @@ pub struct OptimizerSpec {
     pub move_limit_factor: f64,
     /// A design counts as feasible when every g ≤ this (CONMIN-style constraint thickness).
     pub feasibility_tolerance: f64,
+    /// Stability constraints with g below this get no exact gradient (modeled as constant over
+    /// the cycle, like CONMIN outside its active set); −∞ (any large negative) always computes it.
+    pub constraint_gradient_threshold: f64,
     pub gradients: GradientMethod,
     pub fd_step_deg: f64,
 }
@@ -126,6 +129,7 @@ impl Default for OptimizerSpec {
             initial_move_limit_deg: s.initial_move_limit,
             move_limit_factor: s.move_limit_factor,
             feasibility_tolerance: s.feasibility_tolerance,
+            constraint_gradient_threshold: -0.5,
             gradients: GradientMethod::Exact,
             fd_step_deg: 0.5,
         }
@@ -210,6 +214,12 @@ pub fn plan(spec: &Value) -> Result<OptimizationPlan, ValidationErrors> {
     if !(o.feasibility_tolerance.is_finite() && (0.0..=0.1).contains(&o.feasibility_tolerance)) {
         e.push("/optimizer/feasibility_tolerance", "must be in [0, 0.1]");
     }
+    if o.constraint_gradient_threshold.is_nan() || o.constraint_gradient_threshold > 0.0 {
+        e.push(
+            "/optimizer/constraint_gradient_threshold",
+            "must be a number ≤ 0",
+        );
+    }
     if !(o.fd_step_deg.is_finite() && o.fd_step_deg > 0.0 && o.fd_step_deg <= 5.0) {
         e.push("/optimizer/fd_step_deg", "must be in (0, 5] degrees");
     }
@@ -283,7 +293,24 @@ fn analyse(
     let (model, modes, parts) =
         modal_model_with_parts(&case.blade, &case.settings).map_err(fail)?;
     let trimmed = trimmed_response_from(&case, &model, start).map_err(fail)?;
-    let wants_stability = plan.constraints.stability.is_some();
+    // The Floquet sensitivities are most of a gradient's cost: compute them only when a
+    // stability constraint is near active (g ≥ the threshold), as CONMIN differentiates only its
+    // active set; further away the constraint is modeled as constant over the cycle (zero
+    // gradient, and the true analysis at the next point still checks it).
+    let plain_floquet = match &plan.constraints.stability {
+        Some(_) if with_gradients => Some(stability(&case, &model, &trimmed).map_err(fail)?),
+        _ => None,
+    };
+    let wants_stability = match (&plan.constraints.stability, &plain_floquet) {
+        (Some(spec), Some(floquet)) => spec.modes.iter().any(|mode| {
+            floquet
+                .iter()
+                .filter(|m| &m.mode == mode)
+                .filter_map(|m| evaluate_constraint(&spec.margin, m, None).ok())
+                .any(|c| c.g >= plan.optimizer.constraint_gradient_threshold)
+        }),
+        _ => false,
+    };
     let sens = if with_gradients {
         let all = job
             .blade
@@ -333,7 +360,10 @@ fn analyse(
     if let Some(spec) = &plan.constraints.stability {
         let (floquet, floquet_sens) = match sens.as_ref().and_then(|s| s.stability.as_ref()) {
             Some(st) => (st.modes.clone(), Some(&st.sensitivities)),
-            None => (stability(&case, &model, &trimmed).map_err(fail)?, None),
+            None => match plain_floquet {
+                Some(f) => (f, None),
+                None => (stability(&case, &model, &trimmed).map_err(fail)?, None),
+            },
         };
         for mode in &spec.modes {
             let (k, m) = floquet
@@ -413,6 +443,10 @@ impl Problem for RotorProblem<'_> {
 /// Bridges the optimizer's observer to the job observer (storage, progress, cancellation).
 struct Bridge<'a> {
     job: &'a mut dyn JobObserver,
+    /// The constraint-gradient threshold when gradients are exact.
+    exact_threshold: Option<f64>,
+    /// Every record as stored (with wall time and the gradient model), by iteration.
+    records: BTreeMap<usize, Value>,
     max_cycles: usize,
     skip_through: Option<u64>,
     cancelled: bool,
@@ -426,13 +460,24 @@ impl Observer for Bridge<'_> {
         state: &OptimizerState,
     ) -> Result<(), ObserverStop> {
         let i = record.iteration as u64;
-        if self.skip_through.is_none_or(|s| i > s) {
-            let mut rec = serde_json::to_value(record).unwrap_or(Value::Null);
-            if record.wall_time_s.is_none() {
-                if let Some(t) = self.job.elapsed_s() {
-                    rec["wall_time_s"] = serde_json::json!(t);
-                }
+        let mut rec = serde_json::to_value(record).unwrap_or(Value::Null);
+        if record.wall_time_s.is_none() {
+            if let Some(t) = self.job.elapsed_s() {
+                rec["wall_time_s"] = serde_json::json!(t);
             }
+        }
+        if let Some(threshold) = self.exact_threshold {
+            // Which stored gradients are the constant model rather than computed.
+            let constant: Vec<&String> = record
+                .constraints
+                .iter()
+                .filter(|(name, g)| name.ends_with("_damping") && **g < threshold)
+                .map(|(name, _)| name)
+                .collect();
+            rec["gradients_modeled_constant"] = serde_json::json!(constant);
+        }
+        self.records.insert(record.iteration, rec.clone());
+        if self.skip_through.is_none_or(|s| i > s) {
             let st = serde_json::to_value(state).unwrap_or(Value::Null);
             if let Err(e) = self.job.on_iteration(i, &rec, &st) {
                 self.error = Some(e.into());
@@ -472,10 +517,13 @@ pub fn run_optimization_job(
     let skip_through = resume.as_ref().map(|r| r.iteration);
     let mut bridge = Bridge {
         job: observer,
+        exact_threshold: (plan.optimizer.gradients == GradientMethod::Exact)
+            .then_some(plan.optimizer.constraint_gradient_threshold),
         max_cycles: settings.max_cycles,
         skip_through,
         cancelled: false,
         error: None,
+        records: BTreeMap::new(),
     };
     let problem = RotorProblem {
         plan: &plan,
@@ -515,7 +563,17 @@ pub fn run_optimization_job(
     Ok(json!({
         "status": result.termination,
         "optimum": {"design": result.design, "analysis": analysis},
-        "iterations": result.records,
+        "iterations": result
+            .records
+            .iter()
+            .map(|r| {
+                bridge
+                    .records
+                    .get(&r.iteration)
+                    .cloned()
+                    .unwrap_or_else(|| serde_json::to_value(r).unwrap_or(Value::Null))
+            })
+            .collect::<Vec<_>>(),
         "gradients": match plan.optimizer.gradients {
             GradientMethod::Exact => "exact (chain rule, implicit FET/trim and Floquet derivatives)",
             GradientMethod::FiniteDifference => "central finite differences of the trimmed analysis",

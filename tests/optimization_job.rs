@@ -1,7 +1,7 @@
 //! The `optimization` job on the paper's uncoupled layup from (15°, 30°, 15°) (PHYSICS.md
 //! §11.7 run 3): records, constraint bookkeeping, the move limit of the first cycle, and
-//! validation of the optimization members. One cycle only (each evaluation is 1 + 2n trimmed
-//! analyses); the full study is examples/optimization_uncoupled.json.
+//! validation of the optimization members. One cycle only, at N_t = 6; the full study is
+//! examples/optimization_uncoupled.json.
 
 use rotoropt::job::{self, JobObserver, ObserverError};
 use serde_json::{json, Value};
@@ -65,6 +65,22 @@ fn one_cycle_of_the_uncoupled_study() {
     }
     assert!(r["optimum"]["analysis"]["objective"].as_f64().is_some());
     assert!(["converged", "iteration_limit", "infeasible"].contains(&r["status"].as_str().unwrap()));
+    // Exact gradients: the lag-damping constraint far from active (g ≈ −0.93 < −0.5, the default
+    // threshold) is modeled as constant over the cycle, and the record says so; the frequency
+    // constraints always carry their exact gradients.
+    let constant = start["gradients_modeled_constant"].as_array().unwrap();
+    assert_eq!(constant, &vec![json!("1L_damping")], "{start}");
+    assert!(
+        start["constraint_gradients"]["1T_lower"]["theta2"]
+            .as_f64()
+            .unwrap()
+            .abs()
+            > 0.0
+    );
+    assert_eq!(
+        r["iterations"][0]["gradients_modeled_constant"],
+        start["gradients_modeled_constant"]
+    );
     // Every stored record carries a resume state.
     assert!(rec.records.iter().all(|(_, _, s)| s.is_object()));
 }
