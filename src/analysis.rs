@@ -575,7 +575,7 @@ pub fn sensitivities_json(
             s.variables
                 .iter()
                 .zip(v)
-                .map(|(n, d)| (n.clone(), json!(d)))
+                .map(|(n, d)| (n.clone(), crate::json::num(*d)))
                 .collect(),
         )
     };
@@ -682,29 +682,32 @@ pub fn run_analysis_job(
         .iter()
         .zip(&modes.labels)
         .take(10)
-        .map(|(w, l)| json!({"mode": l, "per_rev": w, "hz": nd.hz(*w)}))
+        .map(|(w, l)| {
+            json!({"mode": l, "per_rev": crate::json::num(*w), "hz": crate::json::num(nd.hz(*w))})
+        })
         .collect();
     let c = &trimmed.controls;
     let amp = &trimmed.hub.amplitude;
+    use crate::json::{num, to_value as explicit};
     let mut out = json!({
         "frequencies": frequencies,
         "trim": {
-            "theta0_deg": c.theta0.to_degrees(),
-            "theta1c_deg": c.theta1c.to_degrees(),
-            "theta1s_deg": c.theta1s.to_degrees(),
-            "alpha_s_deg": c.alpha_s.to_degrees(),
-            "phi_s_deg": c.phi_s.to_degrees(),
-            "inflow": trimmed.inflow.lambda,
-            "induced_inflow": trimmed.inflow.lambda_i,
-            "thrust_coefficient": trimmed.thrust_coefficient,
+            "theta0_deg": num(c.theta0.to_degrees()),
+            "theta1c_deg": num(c.theta1c.to_degrees()),
+            "theta1s_deg": num(c.theta1s.to_degrees()),
+            "alpha_s_deg": num(c.alpha_s.to_degrees()),
+            "phi_s_deg": num(c.phi_s.to_degrees()),
+            "inflow": num(trimmed.inflow.lambda),
+            "induced_inflow": num(trimmed.inflow.lambda_i),
+            "thrust_coefficient": num(trimmed.thrust_coefficient),
             "iterations": trimmed.trim_iterations,
             "analyses": trimmed.trim_evaluations,
-            "residual": trimmed.trim_residual,
+            "residual": explicit(&trimmed.trim_residual),
         },
-        "hub_loads_4p": amp,
-        "hub_loads_4p_components": {"cos": trimmed.hub.cos, "sin": trimmed.hub.sin},
-        "hub_loads_steady": trimmed.hub.steady,
-        "objective": trimmed.objective,
+        "hub_loads_4p": explicit(amp),
+        "hub_loads_4p_components": {"cos": explicit(&trimmed.hub.cos), "sin": explicit(&trimmed.hub.sin)},
+        "hub_loads_steady": explicit(&trimmed.hub.steady),
+        "objective": num(trimmed.objective),
         "response": {
             "modes": model.labels,
             "time_elements": case.settings.fet.time_elements,
@@ -728,7 +731,7 @@ pub fn run_analysis_job(
         s.stability.map(|st| st.modes).unwrap_or_default()
     };
     out["stability"] = json!({
-        "modes": modes,
+        "modes": explicit(&modes),
         "steps_per_rev": case.settings.floquet.steps_per_period,
         "linearized_about": "trimmed periodic response; modal basis at the undeformed blade (Option B linear structure)",
     });

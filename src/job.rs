@@ -228,7 +228,7 @@ fn run_sweep(
         let record = json!({
             "iteration": i,
             "variable": plan.variable,
-            "value": value,
+            "value": crate::json::num(value),
             "result": result,
         });
         if (i as u64) >= first_new {
@@ -238,7 +238,7 @@ fn run_sweep(
             (i + 1) as f64 / n as f64,
             &format!("{} = {value}", plan.variable),
         );
-        points.push(json!({ "value": value, "result": result }));
+        points.push(json!({ "value": crate::json::num(value), "result": result }));
     }
     Ok(json!({ "of": plan.of, "variable": plan.variable, "points": points }))
 }

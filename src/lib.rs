@@ -21,6 +21,7 @@ pub mod aero;
 pub mod analysis;
 pub mod blade;
 pub mod job;
+pub mod json;
 pub mod linalg;
 pub mod loads;
 pub mod optimization;

@@ -460,7 +460,7 @@ impl Observer for Bridge<'_> {
         state: &OptimizerState,
     ) -> Result<(), ObserverStop> {
         let i = record.iteration as u64;
-        let mut rec = serde_json::to_value(record).unwrap_or(Value::Null);
+        let mut rec = crate::json::to_value(record);
         if record.wall_time_s.is_none() {
             if let Some(t) = self.job.elapsed_s() {
                 rec["wall_time_s"] = serde_json::json!(t);
@@ -478,7 +478,7 @@ impl Observer for Bridge<'_> {
         }
         self.records.insert(record.iteration, rec.clone());
         if self.skip_through.is_none_or(|s| i > s) {
-            let st = serde_json::to_value(state).unwrap_or(Value::Null);
+            let st = crate::json::to_value(state);
             if let Err(e) = self.job.on_iteration(i, &rec, &st) {
                 self.error = Some(e.into());
                 return Err(ObserverStop {
@@ -562,7 +562,7 @@ pub fn run_optimization_job(
     let analysis = crate::analysis::run_analysis_job(&optimum_doc)?;
     Ok(json!({
         "status": result.termination,
-        "optimum": {"design": result.design, "analysis": analysis},
+        "optimum": {"design": crate::json::to_value(&result.design), "analysis": analysis},
         "iterations": result
             .records
             .iter()
@@ -571,7 +571,7 @@ pub fn run_optimization_job(
                     .records
                     .get(&r.iteration)
                     .cloned()
-                    .unwrap_or_else(|| serde_json::to_value(r).unwrap_or(Value::Null))
+                    .unwrap_or_else(|| crate::json::to_value(r))
             })
             .collect::<Vec<_>>(),
         "gradients": match plan.optimizer.gradients {

@@ -277,7 +277,36 @@ async fn iterations_are_append_only_and_paged(db: TestDb) {
     assert_eq!(p2[0].record, json!({"i": 4}));
 }
 
+/// DESIGN.md §3.6: non-finite numbers are stored and returned explicitly. A record built by the
+/// job core's encoder (`rotoropt::json::to_value`, used for every record and result) carries
+/// NaN and ±∞ as the strings "NaN", "Infinity", "-Infinity"; the store gives them back
+/// unchanged, never as null.
+async fn non_finite_numbers_round_trip_explicitly(db: TestDb) {
+    let s = store(&db).await;
+    let id = insert(&s, &new_job(None, 3)).await;
+    let c = s.claim("w", 60_000).await.unwrap().unwrap();
+    #[derive(serde::Serialize)]
+    struct Record {
+        objective: f64,
+        gradient: Vec<f64>,
+    }
+    let rec = rotoropt::json::to_value(&Record {
+        objective: f64::NAN,
+        gradient: vec![f64::INFINITY, -1.0, f64::NEG_INFINITY],
+    });
+    assert!(s
+        .append_iteration(&id, &c.lease_token, 0, &rec, &json!({}), "w", 1)
+        .await
+        .unwrap());
+    let got = s.list_iterations(&id, None, 10).await.unwrap();
+    assert_eq!(
+        got[0].record,
+        json!({"objective": "NaN", "gradient": ["Infinity", -1.0, "-Infinity"]})
+    );
+}
+
 on_both_backends!(
+    non_finite_numbers_round_trip_explicitly,
     claim_is_exclusive_and_writes_are_fenced,
     expired_leases_are_swept_with_bounded_attempts,
     cancellation_paths,

@@ -5,6 +5,7 @@
 use super::error::BladeError;
 use super::fan::FanSettings;
 use super::modes::ModeSettings;
+use crate::json::{num, to_value as explicit};
 use crate::spec::blade::{BladeSpec, DiscretizationSpec};
 use crate::spec::rotor::RotorSpec;
 use crate::spec::{from_value, ValidationErrors};
@@ -111,8 +112,8 @@ pub fn run_modes_job(spec: &Value) -> Result<Value, ModesJobError> {
         .zip(&modes.labels)
         .zip(&modes.energy)
         .map(|((w, l), e)| {
-            json!({"mode": l, "per_rev": w, "hz": nd.hz(*w),
-                   "energy": {"u": e[0], "v": e[1], "w": e[2], "phi": e[3]}})
+            json!({"mode": l, "per_rev": num(*w), "hz": num(nd.hz(*w)),
+                   "energy": {"u": num(e[0]), "v": num(e[1]), "w": num(e[2]), "phi": num(e[3])}})
         })
         .collect();
 
@@ -147,7 +148,10 @@ pub fn run_modes_job(spec: &Value) -> Result<Value, ModesJobError> {
                 *v *= scale;
             }
         }
-        shapes.push(json!({"mode": label, "u": f[0], "v": f[1], "w": f[2], "phi": f[3]}));
+        shapes.push(
+            json!({"mode": label, "u": explicit(&f[0]), "v": explicit(&f[1]),
+                           "w": explicit(&f[2]), "phi": explicit(&f[3])}),
+        );
     }
 
     let mut fan_settings = FanSettings {
@@ -167,11 +171,11 @@ pub fn run_modes_job(spec: &Value) -> Result<Value, ModesJobError> {
     let fan = model.fan_plot(&fan_settings)?;
     Ok(json!({
         "frequencies": frequencies,
-        "shapes": {"x_over_r": xs, "normalization": "max_abs_component_unit", "modes": shapes},
+        "shapes": {"x_over_r": explicit(&xs), "normalization": "max_abs_component_unit", "modes": shapes},
         "fan_plot": {
             "omega_ratio": fan.omega_ratios,
-            "branches": fan.branches.iter().map(|b| json!({"mode": b.label, "per_rev_ref": b.frequencies})).collect::<Vec<_>>(),
-            "min_mac": fan.min_mac,
+            "branches": fan.branches.iter().map(|b| json!({"mode": b.label, "per_rev_ref": explicit(&b.frequencies)})).collect::<Vec<_>>(),
+            "min_mac": explicit(&fan.min_mac),
             "units": "omega / omega_ref against Omega / Omega_ref",
         },
         "settings": {"space_elements": model.n_elements(), "pitch": "twist only (no collective)",

@@ -228,7 +228,7 @@ impl SectionConstants {
     pub fn to_json(&self) -> Value {
         let mut m = Map::new();
         for ((key, _, _), v) in CONSTANT_KEYS.iter().zip(self.values()) {
-            m.insert((*key).to_string(), json!(v));
+            m.insert((*key).to_string(), crate::json::num(v));
         }
         Value::Object(m)
     }
@@ -237,7 +237,7 @@ impl SectionConstants {
 fn matrix_json(k: &Matrix6<f64>) -> Value {
     Value::Array(
         (0..6)
-            .map(|i| Value::Array((0..6).map(|j| json!(k[(i, j)])).collect()))
+            .map(|i| Value::Array((0..6).map(|j| crate::json::num(k[(i, j)])).collect()))
             .collect(),
     )
 }
@@ -281,7 +281,10 @@ impl SectionResult {
             _ => Map::new(),
         };
         out.insert("stiffness_matrix".into(), matrix_json(&self.stiffness));
-        out.insert("mass_per_length".into(), json!(self.mass.mass_per_length));
+        out.insert(
+            "mass_per_length".into(),
+            crate::json::num(self.mass.mass_per_length),
+        );
         if with_derivatives {
             let mut d = Map::new();
             for (name, dk) in &self.derivatives {
