@@ -11,6 +11,7 @@
 //!   central differences.
 //! - `gradient/central_differences`: 2 × 3 complete analyses (section → modal model → trim →
 //!   stability), the alternative the exact gradient replaces, measured in the same run.
+//! - `trimmed_response_cost/ntN_modesM`: the cost table over N_t = 2, 4, 8 and 5, 8 modes.
 //! - `optimization/uncoupled_study`: the complete `optimization` job of
 //!   examples/optimization_uncoupled.json (target ≤ 2 s).
 
@@ -114,6 +115,23 @@ fn bench(c: &mut Criterion) {
             black_box(d)
         })
     });
+    g.finish();
+
+    // Cost table of one trimmed response (cold start) over time elements and basis modes.
+    let mut g = c.benchmark_group("trimmed_response_cost");
+    g.sample_size(10);
+    for nt in [2usize, 4, 8] {
+        for n_modes in [5usize, 8] {
+            let mut doc = job(theta);
+            doc["discretization"]["time_elements"] = json!(nt);
+            doc["discretization"]["trim_modes"] = json!(n_modes);
+            let (_, case, _) = case_from_job(&doc).unwrap();
+            let (model, _, _) = modal_model_with_parts(&case.blade, &case.settings).unwrap();
+            g.bench_function(format!("nt{nt}_modes{n_modes}"), |b| {
+                b.iter(|| trimmed_response(black_box(&case), &model).unwrap())
+            });
+        }
+    }
     g.finish();
 
     let study: Value =
