@@ -11,10 +11,17 @@
 //!    `G_r = Rᵀ G R`. The shear DOFs are massless except the two root ones, which inherit the
 //!    mass of v₁′, w₁′ through the substitution; for them `Rᵀ M R` is the Guyan reduction
 //!    (error ≤ 1e-5 in frequency, §3.5). The internal DOFs (u₂, u₃, φ_mid) are kept.
+//!
+//! Steps 1 and 2 are fused: each element matrix is scattered straight into the level-1 DOF set
+//! (`T₁ᵀ A T₁ = Σ_e T₁ᵀ A_e T₁`), so the full matrices are never formed. In step 3 only the two
+//! root shear DOFs carry mass and Coriolis terms, so `M_r` and `G_r` are rank-2 updates of
+//! `M_mm`, `G_mm`; `K_r` and X use faer's triangular solves and product.
 
-use super::element::{element_matrices, ElementGeometry, NDOF};
+use super::element::{element_matrices, gauss_legendre, EMat, ElementGeometry, NDOF};
 use super::error::BladeError;
 use super::model::BladeModel;
+use faer::linalg::{matmul, triangular_solve};
+use faer::{Accum, MatRef, Par};
 use nalgebra::{Cholesky, DMatrix, Dyn};
 
 /// One column of a sparse transformation: (full DOF index, coefficient) pairs.
@@ -57,8 +64,9 @@ pub struct Assembled {
     /// Pitch passed to [`BladeModel::assemble`] (collective, rad; built-in twist is added).
     pub pitch: f64,
     pub omega_ratio: f64,
-    /// Full (unreduced) mass matrix, for energy fractions.
-    pub(crate) m_full: DMatrix<f64>,
+    /// Element mass matrices (local DOFs, root to tip), whose assembly is the full mass matrix:
+    /// the energy fractions of [`super::modes`] are summed element by element.
+    pub(crate) element_mass: Vec<EMat>,
     /// The condensation data needed by exact frequency derivatives.
     pub(crate) cond: Condensation,
 }
@@ -75,18 +83,103 @@ pub(crate) struct Condensation {
     pub g_lx: DMatrix<f64>,
 }
 
-/// `Tᵀ A T` for a sparse column list T (each column a few (row, coef) entries).
-fn congruence(a: &DMatrix<f64>, cols: &[Vec<(usize, f64)>]) -> DMatrix<f64> {
-    let n = cols.len();
-    DMatrix::from_fn(n, n, |p, q| {
-        let mut s = 0.0;
-        for &(i, ti) in &cols[p] {
-            for &(j, tj) in &cols[q] {
-                s += ti * a[(i, j)] * tj;
+/// The row of T₁ of one full DOF: the level-1 DOFs (masters first, then shear) it is made of.
+/// At most two: the root slopes v₁′, w₁′ are combinations of both root shear strains; the
+/// clamped DOFs have none.
+#[derive(Debug, Clone, Copy, Default)]
+struct Image {
+    len: usize,
+    to: [(usize, f64); 2],
+}
+
+impl Image {
+    fn push(&mut self, p: usize, t: f64) {
+        self.to[self.len] = (p, t);
+        self.len += 1;
+    }
+    fn entries(&self) -> &[(usize, f64)] {
+        &self.to[..self.len]
+    }
+}
+
+/// Step 3 for a level-1 matrix A (n_m + n_l square, masters first) whose shear rows and columns
+/// vanish outside `live`: `A_lx = A_lm + A_ll X` (zero rows outside `live`) and
+/// `A_mm + A_ml X + Xᵀ A_lx`. For M and G only the two root shear DOFs are live (the others are
+/// massless and carry no Coriolis terms), so the products are rank-2 updates.
+fn condense_live(
+    a1: &DMatrix<f64>,
+    nm: usize,
+    x: &DMatrix<f64>,
+    live: &[usize],
+) -> (DMatrix<f64>, DMatrix<f64>) {
+    let n1 = a1.nrows();
+    let nl = x.nrows();
+    let mut a_lx = DMatrix::zeros(nl, nm);
+    let mut r = a1.view((0, 0), (nm, nm)).into_owned();
+    for &l in live {
+        let x_l: Vec<f64> = x.row(l).iter().copied().collect();
+        let alx_l: Vec<f64> = (0..nm)
+            .map(|j| {
+                let mut v = a1[(nm + l, j)];
+                for &k in live {
+                    v += a1[(nm + l, nm + k)] * x[(k, j)];
+                }
+                v
+            })
+            .collect();
+        for (j, v) in alx_l.iter().enumerate() {
+            a_lx[(l, j)] = *v;
+        }
+        // A_ml[:, l] (column n_m + l of A, rows 0..n_m).
+        let a_ml = &a1.as_slice()[(nm + l) * n1..(nm + l) * n1 + nm];
+        for (j, rc) in r.as_mut_slice().chunks_exact_mut(nm).enumerate() {
+            let (xlj, alj) = (x_l[j], alx_l[j]);
+            for ((ri, ai), xi) in rc.iter_mut().zip(a_ml).zip(&x_l) {
+                *ri += ai * xlj + xi * alj;
             }
         }
-        s
-    })
+    }
+    (r, a_lx)
+}
+
+/// `a1 += T₁ᵀ A_e T₁` for one element matrix, local DOF a having the level-1 image `img[a]`.
+fn scatter(a1: &mut DMatrix<f64>, ae: &EMat, img: &[Image; NDOF]) {
+    let n1 = a1.nrows();
+    let s = a1.as_mut_slice();
+    for (b, ib) in img.iter().enumerate() {
+        for &(q, tq) in ib.entries() {
+            let col = &mut s[q * n1..(q + 1) * n1];
+            for (a, ia) in img.iter().enumerate() {
+                let v = ae[(a, b)];
+                if v == 0.0 {
+                    continue;
+                }
+                for &(p, tp) in ia.entries() {
+                    col[p] += tp * v * tq;
+                }
+            }
+        }
+    }
+}
+
+/// `(A + Aᵀ)/2` in place.
+fn symmetrize(a: &mut DMatrix<f64>) {
+    let n = a.nrows();
+    for j in 0..n {
+        for i in j + 1..n {
+            let v = 0.5 * (a[(i, j)] + a[(j, i)]);
+            a[(i, j)] = v;
+            a[(j, i)] = v;
+        }
+    }
+}
+
+/// Shear DOFs l (level-1 index n_m + l) with a non-zero entry in their row or column of `a1`.
+fn live_shear(a1: &DMatrix<f64>, nm: usize) -> Vec<usize> {
+    let n1 = a1.nrows();
+    (0..n1 - nm)
+        .filter(|&l| (0..n1).any(|j| a1[(nm + l, j)] != 0.0 || a1[(j, nm + l)] != 0.0))
+        .collect()
 }
 
 impl BladeModel {
@@ -114,15 +207,12 @@ impl BladeModel {
             .collect()
     }
 
-    /// Level-1 columns of T₁ (masters first, then shear) for root pitch θ_root.
-    pub(crate) fn bc_columns(
-        &self,
-        theta_root: f64,
-    ) -> (Vec<SparseCol>, Vec<SparseCol>, Vec<usize>) {
+    /// The level-1 DOFs for root pitch θ_root: the masters (full indices; their columns of T₁
+    /// are unit vectors) and the columns of T₁ of the shear DOFs.
+    pub(crate) fn bc_columns(&self, theta_root: f64) -> (Vec<usize>, Vec<SparseCol>) {
         let n_full = self.n_full();
         let (s, c) = theta_root.sin_cos();
-        let mut masters = Vec::new();
-        let mut master_cols = Vec::new();
+        let mut masters = Vec::with_capacity(n_full);
         let mut shear_cols = Vec::new();
         for i in 6..n_full {
             if field_of(i) == Field::Shear {
@@ -134,37 +224,9 @@ impl BladeModel {
                 shear_cols.push(col);
             } else {
                 masters.push(i);
-                master_cols.push(vec![(i, 1.0)]);
             }
         }
-        (master_cols, shear_cols, masters)
-    }
-
-    /// Full (unreduced) matrices K, M, G at collective `pitch` and Ω/Ω_ref = `omega_ratio`.
-    pub(crate) fn full_matrices(
-        &self,
-        pitch: f64,
-        omega_ratio: f64,
-    ) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
-        let n = self.n_full();
-        let mut k = DMatrix::zeros(n, n);
-        let mut m = DMatrix::zeros(n, n);
-        let mut g = DMatrix::zeros(n, n);
-        let gauss = super::element::gauss_legendre(self.gauss_points);
-        let w2 = omega_ratio * omega_ratio;
-        for (e, geo) in self.geometries(pitch).iter().enumerate() {
-            let em = element_matrices(&self.elements[e].props, geo, &gauss);
-            let map: Vec<usize> = (0..NDOF).map(|a| Self::global_dof(e, a)).collect();
-            for a in 0..NDOF {
-                for b in 0..NDOF {
-                    let (i, j) = (map[a], map[b]);
-                    k[(i, j)] += em.k_elastic[(a, b)] + w2 * em.k_rotation[(a, b)];
-                    m[(i, j)] += em.m[(a, b)];
-                    g[(i, j)] += omega_ratio * em.g[(a, b)];
-                }
-            }
-        }
-        (k, m, g)
+        (masters, shear_cols)
     }
 
     /// Reduced K, M, G at collective `pitch` (rad; the built-in twist is added) and
@@ -179,48 +241,70 @@ impl BladeModel {
                 "must be non-negative and finite",
             ));
         }
-        let (kf, mf, gf) = self.full_matrices(pitch, omega_ratio);
         let theta_root = pitch + self.builtin_pitch[0];
-        let (master_cols, shear_cols, masters) = self.bc_columns(theta_root);
-        let nm = master_cols.len();
+        let (masters, shear_cols) = self.bc_columns(theta_root);
+        let nm = masters.len();
         let nl = shear_cols.len();
-        let cols: Vec<Vec<(usize, f64)>> = master_cols
-            .iter()
-            .chain(shear_cols.iter())
-            .cloned()
-            .collect();
-        let k1 = congruence(&kf, &cols);
-        let m1 = congruence(&mf, &cols);
-        let g1 = congruence(&gf, &cols);
-        let part = |a: &DMatrix<f64>| {
-            (
-                a.view((0, 0), (nm, nm)).into_owned(),
-                a.view((0, nm), (nm, nl)).into_owned(),
-                a.view((nm, 0), (nl, nm)).into_owned(),
-                a.view((nm, nm), (nl, nl)).into_owned(),
-            )
-        };
-        let (kmm, kml, klm, kll) = part(&k1);
-        let chol = Cholesky::new(kll).ok_or_else(|| BladeError::NotPositiveDefinite {
-            what: "shear block K_ll".into(),
-        })?;
-        let x = -chol.solve(&klm);
-        let mut k = kmm + &kml * &x;
-        k = (&k + k.transpose()) * 0.5;
-        let (mmm, mml, mlm, mll) = part(&m1);
-        let m_lx = &mlm + &mll * &x;
-        let mut m = &mmm + &mml * &x + x.transpose() * &m_lx;
-        m = (&m + m.transpose()) * 0.5;
-        let (gmm, gml, glm, gll) = part(&g1);
-        let g_lx = glm + gll * &x;
-        let g = gmm + &gml * &x + x.transpose() * &g_lx;
-
+        let n1 = nm + nl;
         let n_full = self.n_full();
-        let mut r = DMatrix::zeros(n_full, nm);
-        for (j, col) in master_cols.iter().enumerate() {
+        let mut image = vec![Image::default(); n_full];
+        for (p, &i) in masters.iter().enumerate() {
+            image[i].push(p, 1.0);
+        }
+        for (l, col) in shear_cols.iter().enumerate() {
             for &(i, t) in col {
-                r[(i, j)] += t;
+                image[i].push(nm + l, t);
             }
+        }
+
+        let mut k1 = DMatrix::zeros(n1, n1);
+        let mut m1 = DMatrix::zeros(n1, n1);
+        let mut g1 = DMatrix::zeros(n1, n1);
+        let gauss = gauss_legendre(self.gauss_points);
+        let w2 = omega_ratio * omega_ratio;
+        let mut element_mass = Vec::with_capacity(self.elements.len());
+        for (e, geo) in self.geometries(pitch).iter().enumerate() {
+            let em = element_matrices(&self.elements[e].props, geo, &gauss);
+            let img: [Image; NDOF] = std::array::from_fn(|a| image[Self::global_dof(e, a)]);
+            scatter(&mut k1, &(em.k_elastic + em.k_rotation * w2), &img);
+            scatter(&mut m1, &em.m, &img);
+            scatter(&mut g1, &(em.g * omega_ratio), &img);
+            element_mass.push(em.m);
+        }
+
+        crate::linalg::sequential();
+        let chol = Cholesky::new(k1.view((nm, nm), (nl, nl)).into_owned()).ok_or_else(|| {
+            BladeError::NotPositiveDefinite {
+                what: "shear block K_ll".into(),
+            }
+        })?;
+        // −X = K_ll⁻¹ K_lm by faer's triangular solves with the factor L of `chol`.
+        let l = chol.l();
+        let lf = MatRef::from_column_major_slice(l.as_slice(), nl, nl);
+        let k1f = MatRef::from_column_major_slice(k1.as_slice(), n1, n1);
+        let mut neg_x = k1f.submatrix(nm, 0, nl, nm).to_owned();
+        triangular_solve::solve_lower_triangular_in_place(lf, neg_x.as_mut(), Par::Seq);
+        triangular_solve::solve_upper_triangular_in_place(lf.transpose(), neg_x.as_mut(), Par::Seq);
+        let x = DMatrix::from_fn(nl, nm, |i, j| -neg_x[(i, j)]);
+        // K_r = K_mm + K_ml X = K_mm − K_ml (−X).
+        let mut kf = k1f.submatrix(0, 0, nm, nm).to_owned();
+        matmul::matmul(
+            kf.as_mut(),
+            Accum::Add,
+            k1f.submatrix(0, nm, nm, nl),
+            neg_x.as_ref(),
+            -1.0,
+            Par::Seq,
+        );
+        let mut k = DMatrix::from_fn(nm, nm, |i, j| kf[(i, j)]);
+        symmetrize(&mut k);
+        let (mut m, m_lx) = condense_live(&m1, nm, &x, &live_shear(&m1, nm));
+        symmetrize(&mut m);
+        let (g, g_lx) = condense_live(&g1, nm, &x, &live_shear(&g1, nm));
+
+        let mut r = DMatrix::zeros(n_full, nm);
+        for (j, &i) in masters.iter().enumerate() {
+            r[(i, j)] += 1.0;
         }
         for (l, col) in shear_cols.iter().enumerate() {
             for &(i, t) in col {
@@ -237,7 +321,7 @@ impl BladeModel {
             masters,
             pitch,
             omega_ratio,
-            m_full: mf,
+            element_mass,
             cond: Condensation {
                 shear_cols,
                 k_ll: chol,

@@ -236,8 +236,42 @@ pub struct ElementMatrices {
     pub g: EMat,
 }
 
-fn sym(a: &EVec, b: &EVec) -> EMat {
-    a * b.transpose() + b * a.transpose()
+/// `acc[ia, ib] += c · a[ia] b[ib]ᵀ`: the outer product of two interpolation rows whose nonzero
+/// entries lie in the index sets `ia` and `ib` (a field's local DOFs, e.g. [`U`]), so that only
+/// the non-zero block is touched.
+#[inline(always)]
+fn add_outer(acc: &mut EMat, a: &EVec, ia: &[usize], b: &EVec, ib: &[usize], c: f64) {
+    for &j in ib {
+        let cb = c * b[j];
+        for &i in ia {
+            acc[(i, j)] += a[i] * cb;
+        }
+    }
+}
+
+/// `acc += c (a bᵀ + b aᵀ)` for rows supported on `ia` and `ib` (see [`add_outer`]).
+#[inline(always)]
+fn add_sym(acc: &mut EMat, a: &EVec, ia: &[usize], b: &EVec, ib: &[usize], c: f64) {
+    add_outer(acc, a, ia, b, ib, c);
+    add_outer(acc, b, ib, a, ia, c);
+}
+
+/// `acc += dx · Bᵀ K B` using the sparsity of B (at most three non-zero rows per column).
+#[inline(always)]
+fn add_btkb(acc: &mut EMat, b: &SMatrix<f64, 6, NDOF>, k: &Matrix6<f64>, dx: f64) {
+    let kb = k * b;
+    for i in 0..NDOF {
+        for r in 0..6 {
+            let bri = b[(r, i)];
+            if bri == 0.0 {
+                continue;
+            }
+            let c = bri * dx;
+            for j in 0..NDOF {
+                acc[(i, j)] += c * kb[(r, j)];
+            }
+        }
+    }
 }
 
 /// Elastic stiffness alone, `∫ Bᵀ K_sec B dx`, for any 6×6 matrix (also a derivative dK_sec,
@@ -253,12 +287,13 @@ pub fn elastic_stiffness(
         let f = field_rows(xi, geo.length);
         let theta = geo.theta0 + twist_rate * xi * geo.length;
         let b = strain_matrix(&f, theta, twist_rate);
-        k += b.transpose() * (k_sec * b) * (wt * geo.length);
+        add_btkb(&mut k, &b, k_sec, wt * geo.length);
     }
     k
 }
 
-/// All element matrices of §3.2–§3.4 for one element.
+/// All element matrices of §3.2–§3.4 for one element. The inertial and centrifugal terms are
+/// outer products of interpolation rows, accumulated only over each field's local DOFs.
 pub fn element_matrices(
     p: &SectionProps,
     geo: &ElementGeometry,
@@ -280,33 +315,42 @@ pub fn element_matrices(
         let (s, c) = theta.sin_cos();
         let dx = wt * l;
         let b = strain_matrix(&f, theta, p.twist_rate);
-        k_el += b.transpose() * (p.stiffness * b) * dx;
+        add_btkb(&mut k_el, &b, &p.stiffness, dx);
 
         // Centrifugal tension T(x) = ∫ₓ¹ m s ds, exact for m uniform over the element.
         let tension = geo.tension_outboard + m0 * (x1 * x1 - x * x) / 2.0;
-        let mut kr = (f.v_x * f.v_x.transpose() + f.w_x * f.w_x.transpose()) * tension;
-        kr -= (f.v * f.v.transpose() + f.u * f.u.transpose()) * m0;
-        kr += f.phi
-            * f.phi.transpose()
-            * (m0 * (p.km2 * p.km2 - p.km1 * p.km1) * (2.0 * theta).cos());
+        add_outer(&mut k_rot, &f.v_x, &V, &f.v_x, &V, tension * dx);
+        add_outer(&mut k_rot, &f.w_x, &W, &f.w_x, &W, tension * dx);
+        add_outer(&mut k_rot, &f.v, &V, &f.v, &V, -m0 * dx);
+        add_outer(&mut k_rot, &f.u, &U, &f.u, &U, -m0 * dx);
+        let propeller = m0 * (p.km2 * p.km2 - p.km1 * p.km1) * (2.0 * theta).cos();
+        add_outer(&mut k_rot, &f.phi, &PHI, &f.phi, &PHI, propeller * dx);
         if eg != 0.0 {
-            let me = m0 * eg;
-            kr += sym(&f.w_x, &f.phi) * (me * x * c);
-            kr -= sym(&f.v_x, &f.phi) * (me * x * s);
-            kr += sym(&f.v, &f.phi) * (me * s);
-            kr += sym(&f.u, &f.v_x) * (me * c);
-            kr += sym(&f.u, &f.w_x) * (me * s);
+            let me = m0 * eg * dx;
+            add_sym(&mut k_rot, &f.w_x, &W, &f.phi, &PHI, me * x * c);
+            add_sym(&mut k_rot, &f.v_x, &V, &f.phi, &PHI, -me * x * s);
+            add_sym(&mut k_rot, &f.v, &V, &f.phi, &PHI, me * s);
+            add_sym(&mut k_rot, &f.u, &U, &f.v_x, &V, me * c);
+            add_sym(&mut k_rot, &f.u, &U, &f.w_x, &W, me * s);
         }
-        k_rot += kr * dx;
 
-        let mut mm = (f.u * f.u.transpose() + f.v * f.v.transpose() + f.w * f.w.transpose()) * m0;
-        mm += f.phi * f.phi.transpose() * (m0 * km_sq);
+        add_outer(&mut m, &f.u, &U, &f.u, &U, m0 * dx);
+        add_outer(&mut m, &f.v, &V, &f.v, &V, m0 * dx);
+        add_outer(&mut m, &f.w, &W, &f.w, &W, m0 * dx);
+        add_outer(&mut m, &f.phi, &PHI, &f.phi, &PHI, m0 * km_sq * dx);
         if eg != 0.0 {
-            mm += sym(&f.w, &f.phi) * (m0 * eg * c);
-            mm -= sym(&f.v, &f.phi) * (m0 * eg * s);
+            add_sym(&mut m, &f.w, &W, &f.phi, &PHI, m0 * eg * c * dx);
+            add_sym(&mut m, &f.v, &V, &f.phi, &PHI, -m0 * eg * s * dx);
         }
-        m += mm * dx;
-        g += (f.v * f.u.transpose() - f.u * f.v.transpose()) * (2.0 * m0 * dx);
+        // Coriolis 2m(N_vᵀN_u − N_uᵀN_v): the V×U block and its exact negative transpose.
+        for &j in &U {
+            let cu = 2.0 * m0 * dx * f.u[j];
+            for &i in &V {
+                let gij = f.v[i] * cu;
+                g[(i, j)] += gij;
+                g[(j, i)] -= gij;
+            }
+        }
     }
     ElementMatrices {
         k_elastic: k_el,

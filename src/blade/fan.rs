@@ -85,7 +85,7 @@ impl BladeModel {
                 ));
             }
             let nc = (nb + 3).min(n);
-            let (lam, phi) = generalized_eigen(&a.k, &a.m)?;
+            let (lam, phi) = generalized_eigen(&a.k, &a.m, nc)?;
             if let Some(i) = lam.iter().take(nc).position(|&l| l <= 0.0) {
                 return Err(BladeError::NonPositiveEigenvalue {
                     index: i,
@@ -123,8 +123,9 @@ impl BladeModel {
             }
             if (w - 1.0).abs() < best_dist {
                 best_dist = (w - 1.0).abs();
+                let full = &a.recovery * &cand;
                 let energy: Vec<[f64; 4]> = (0..nc)
-                    .map(|c| energy_fractions(&a.m_full, &(&a.recovery * cand.column(c))))
+                    .map(|c| energy_fractions(&a.element_mass, full.column(c)))
                     .collect();
                 let cl = label_modes(&energy);
                 for (b, &c) in assignment.iter().enumerate() {

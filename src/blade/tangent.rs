@@ -161,7 +161,7 @@ pub fn mode_tangents(
         let sol = b
             .lu()
             .solve(&rhs)
-            .ok_or_else(|| BladeError::RepeatedEigenvalue { index: j })?;
+            .ok_or(BladeError::RepeatedEigenvalue { index: j })?;
         dphi.column_mut(j).copy_from(&sol.rows(0, n));
         dlam.push(dl);
     }
