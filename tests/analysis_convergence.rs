@@ -6,7 +6,7 @@
 //! N_t whose next refinement changes every 4/rev load by less than 1 % (components below 2 % of
 //! the largest force or moment ignored). Measured (this test prints the table): N_t = 4 is off
 //! by 71 % (F_z), 6 by 7.9 %, 8 by 1.2 % (M_z), 12 by 0.06 % against N_t = 16, so the default
-//! is N_t = 12 (`spec::analysis::DEFAULT_TIME_ELEMENTS`).
+//! is N_t = 12 (`spec::analysis::DEFAULT_TIME_ELEMENTS`). Modes: 8 → 10 changes them by ≤ 2.2 %.
 
 use rotoropt::analysis::{self, flight_condition, modal_model, trimmed_response};
 use rotoropt::loads::force_summation::root_loads;
@@ -63,6 +63,27 @@ fn hub_loads_converge_with_time_elements() {
     for k in 0..nts.len() - 2 {
         assert!(rel_change(&loads[k + 1], &finest) < rel_change(&loads[k], &finest));
     }
+}
+
+/// The modal basis (PHYSICS.md §5.1: 3 flap, 2 lag, 2 torsion, 1 axial) against a 10-mode basis
+/// that adds the next lag and flap modes (3L at 9.8/rev, 4F): a convergence study. Measured: the
+/// six 4/rev loads move by 0.5–2.2 % (F_y most), so the 8-mode basis is converged to about 2 %;
+/// tolerance 3 %.
+#[test]
+fn hub_loads_converge_with_basis_modes() {
+    let eight = paper_case(12);
+    let mut ten = paper_case(12);
+    ten.settings
+        .trim_modes
+        .extend(["3L".to_string(), "4F".to_string()]);
+    let (a, b) = (loads_4p(&eight), loads_4p(&ten));
+    let change = rel_change(&a, &b);
+    println!("8 modes {a:?}\n10 modes {b:?}\nmax change {change:.4}");
+    assert!(change < 0.03, "basis not converged: {change}");
+    assert!(
+        change > 0.0,
+        "the extra modes must take part in the response"
+    );
 }
 
 #[test]
