@@ -24,9 +24,9 @@ use crate::analysis::{flight_condition, AnalysisError, Case, TrimmedResponse};
 use crate::linalg::DenseLu;
 use crate::loads::force_summation::root_loads_generic;
 use crate::loads::hub::{hub_harmonics, RootLoads};
-use crate::response::fet::{residual_generic, FetError, FetSolution};
+use crate::response::fet::{residual_generic, FetError};
 use crate::response::rotor::{ModalModel, RotorSystem};
-use crate::scalar::{cholesky_solve, lift_vector, Scalar};
+use crate::scalar::{cholesky_solve, lift_vector};
 use nalgebra::{DMatrix, DVector};
 use num_dual::{Dual64, DualNum};
 
@@ -280,20 +280,4 @@ pub fn objective_tangent(c: &[f64; 6], s: &[f64; 6], dc: &[f64; 6], ds: &[f64; 6
         }
     }
     total
-}
-
-/// The response tangent as a time history: (dp/dD, dṗ/dD) at any ψ from dξ/dD.
-pub fn response_tangent(response: &FetSolution, dxi: &DVector<f64>) -> FetSolution {
-    response.with_nodes(dxi)
-}
-
-/// A generic helper for callers that want a [`Scalar`] lift of a state pair.
-pub fn lift_state<T: Scalar>(
-    value: (DVector<f64>, DVector<f64>),
-    slope: (DVector<f64>, DVector<f64>),
-) -> (DVector<T>, DVector<T>) {
-    (
-        lift_vector(&value.0, Some(&slope.0)),
-        lift_vector(&value.1, Some(&slope.1)),
-    )
 }
