@@ -326,18 +326,27 @@ fn analyse(
                     })
                 })
                 .collect::<Result<Vec<_>, _>>()?;
-        Some(
-            analysis_sensitivities(
-                &case,
-                &model,
-                &modes,
-                &parts,
-                &trimmed,
-                &derivs,
-                wants_stability,
-            )
-            .map_err(fail)?,
-        )
+        // An exact derivative can fail to exist (a repeated frequency, a defective Floquet
+        // multiplier where two real multipliers meet): then this design's gradient falls back
+        // to central differences in `evaluate` instead of failing the optimization.
+        match analysis_sensitivities(
+            &case,
+            &model,
+            &modes,
+            &parts,
+            &trimmed,
+            &derivs,
+            wants_stability,
+        ) {
+            Ok(s) => Some(s),
+            Err(e) => {
+                tracing::warn!(
+                    error = %e,
+                    "exact gradient unavailable at this design; using central differences"
+                );
+                None
+            }
+        }
     } else {
         None
     };
