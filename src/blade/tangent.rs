@@ -91,6 +91,17 @@ impl BladeModel {
         dk
     }
 
+    /// dK_r = Rᵀ dK R alone (what the pitch nodes of the modal model need).
+    pub fn reduced_stiffness_tangent(
+        &self,
+        assembled: &Assembled,
+        dk_sec: &[Matrix6<f64>],
+    ) -> DMatrix<f64> {
+        let r = &assembled.recovery;
+        let k = r.transpose() * (self.full_stiffness_tangent(assembled.pitch, dk_sec) * r);
+        (&k + k.transpose()) * 0.5
+    }
+
     /// The reduced-matrix tangents of `assembled` for per-element dK_sec (see the module docs).
     pub fn reduced_tangent(
         &self,

@@ -386,11 +386,9 @@ fn cycles<P: Problem>(
             status,
             options.clock,
         );
+        let observed = options.observer.on_iteration(&record, &state);
         records.push(record);
-        if let Err(stop) = options
-            .observer
-            .on_iteration(records.last().expect("pushed"), &state)
-        {
+        if let Err(stop) = observed {
             if term.is_none() {
                 return Ok(finish(
                     state,

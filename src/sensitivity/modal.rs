@@ -32,8 +32,6 @@ use num_dual::Dual64;
 /// d/dD of every design-dependent quantity of a [`ModalModel`] along one direction.
 #[derive(Debug, Clone)]
 pub struct ModalTangent {
-    /// dω of the basis modes (/rev per unit of the direction).
-    pub frequencies: Vec<f64>,
     pub structural_mass: DMatrix<f64>,
     pub coriolis: DMatrix<f64>,
     /// dK̄ at each node of the pitch interpolant.
@@ -66,20 +64,15 @@ impl ModalTangent {
         let phi = &parts.phi;
         let lam: Vec<f64> = model.frequencies.iter().map(|w| w * w).collect();
         let t0 = blade.reduced_tangent(asm0, dk_sec);
-        let (dphi, dlam) = mode_tangents(asm0, &t0, phi, &lam)?;
-        let frequencies = dlam
-            .iter()
-            .zip(&model.frequencies)
-            .map(|(dl, w)| dl / (2.0 * w))
-            .collect();
+        let (dphi, _) = mode_tangents(asm0, &t0, phi, &lam)?;
         let structural_mass = congruence_tangent(phi, &dphi, &asm0.m, &t0.m);
         let coriolis = congruence_tangent(phi, &dphi, &asm0.g, &t0.g);
         let stiffness_nodes = parts
             .pitch_nodes
             .iter()
             .map(|a| {
-                let t = blade.reduced_tangent(a, dk_sec);
-                congruence_tangent(phi, &dphi, &a.k, &t.k)
+                let dk = blade.reduced_stiffness_tangent(a, dk_sec);
+                congruence_tangent(phi, &dphi, &a.k, &dk)
             })
             .collect();
         let dq = &t0.recovery * phi + &asm0.recovery * &dphi;
@@ -89,7 +82,6 @@ impl ModalTangent {
             .map(|pt| blade.field_of(&dq, pt.x))
             .collect();
         Ok(Self {
-            frequencies,
             structural_mass,
             coriolis,
             stiffness_nodes,

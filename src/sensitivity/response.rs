@@ -138,7 +138,6 @@ impl<'a> TrimmedState<'a> {
         let response = &self.trimmed.response;
         let tangent = response.with_nodes(dxi);
         let n = self.case.settings.azimuth_samples;
-        let mut re = Vec::with_capacity(n);
         let mut eps = Vec::with_capacity(n);
         for j in 0..n {
             let psi = 2.0 * std::f64::consts::PI * j as f64 / n as f64;
@@ -154,20 +153,16 @@ impl<'a> TrimmedState<'a> {
             let pdd = DVector::from_column_slice(pdd.as_slice());
             let (force, moment) =
                 root_loads_generic(&system, psi, &p, &pd, &pdd, self.case.blade.root_offset());
-            re.push(RootLoads {
-                force: force.map(|v| v.re),
-                moment: moment.map(|v| v.re),
-            });
             eps.push(RootLoads {
                 force: force.map(|v| v.eps),
                 moment: moment.map(|v| v.eps),
             });
         }
-        // The hub transformation and the harmonics are linear: apply them to the ε parts.
+        // The hub transformation and the harmonics are linear: apply them to the ε parts. The
+        // real parts are the converged solution's own hub loads.
         let d = hub_harmonics(&eps, self.case.n_blades)?;
-        let h = hub_harmonics(&re, self.case.n_blades)?;
-        let steady: [Dual64; 6] =
-            std::array::from_fn(|i| Dual64::new(h.steady.to_array()[i], d.steady.to_array()[i]));
+        let (h, dh) = (self.trimmed.hub.steady.to_array(), d.steady.to_array());
+        let steady: [Dual64; 6] = std::array::from_fn(|i| Dual64::new(h[i], dh[i]));
         let mut r =
             crate::trim::equilibrium::residual_generic(&steady, xd[3], xd[4], &self.case.vehicle)
                 .to_vec();

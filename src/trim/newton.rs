@@ -117,18 +117,20 @@ pub fn solve_with_jacobian<E>(
             };
             return Ok((x.as_slice().to_vec(), info));
         }
-        if jac.is_none() || settings.full_newton {
-            let mut j = DMatrix::zeros(n, n);
-            for k in 0..n {
-                let mut xp = x.clone();
-                xp[k] += h;
-                let rp = eval(&xp, iteration)?;
-                evaluations += 1;
-                j.set_column(k, &((rp - &r) / h));
+        let j = match jac.take().filter(|_| !settings.full_newton) {
+            Some(j) => j,
+            None => {
+                let mut j = DMatrix::zeros(n, n);
+                for k in 0..n {
+                    let mut xp = x.clone();
+                    xp[k] += h;
+                    let rp = eval(&xp, iteration)?;
+                    evaluations += 1;
+                    j.set_column(k, &((rp - &r) / h));
+                }
+                j
             }
-            jac = Some(j);
-        }
-        let j = jac.take().expect("set above");
+        };
         let step = j
             .clone()
             .lu()
