@@ -556,3 +556,16 @@ macro_rules! row_helpers {
 pub(crate) use job_columns;
 pub(crate) use row_helpers;
 pub(crate) use store_methods;
+
+/// The embedded migrations of one backend (its `0001_init.sql`), applied by `migrate`.
+pub(crate) fn migrator(init_sql: &'static str) -> sqlx::migrate::Migrator {
+    use sqlx::migrate::{Migration, MigrationType, Migrator};
+    use sqlx::SqlSafeStr;
+    Migrator::with_migrations(vec![Migration::new(
+        1,
+        "init".into(),
+        MigrationType::Simple,
+        init_sql.into_sql_str(),
+        false,
+    )])
+}

@@ -48,16 +48,9 @@ impl SqliteStore {
     }
 
     pub async fn migrate(&self) -> Result<(), DbError> {
-        use sqlx::migrate::{Migration, MigrationType, Migrator};
-        use sqlx::SqlSafeStr;
-        let m = Migrator::with_migrations(vec![Migration::new(
-            1,
-            "init".into(),
-            MigrationType::Simple,
-            include_str!("../../../migrations/sqlite/0001_init.sql").into_sql_str(),
-            false,
-        )]);
-        m.run(&self.pool).await?;
+        super::common::migrator(include_str!("../../../migrations/sqlite/0001_init.sql"))
+            .run(&self.pool)
+            .await?;
         Ok(())
     }
 
