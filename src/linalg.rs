@@ -49,6 +49,21 @@ impl DenseLu {
         x.iter().all(|v| v.is_finite()).then_some(x)
     }
 
+    /// X with A X = B for several right-hand sides (columns of `b`); `None` if not finite.
+    pub fn solve_matrix(&self, b: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+        if b.nrows() != self.n {
+            return None;
+        }
+        let mut x = b.clone();
+        let cols = x.ncols();
+        self.lu.solve_in_place(MatMut::from_column_major_slice_mut(
+            x.as_mut_slice(),
+            self.n,
+            cols,
+        ));
+        x.iter().all(|v| v.is_finite()).then_some(x)
+    }
+
     /// The dimension.
     pub fn dim(&self) -> usize {
         self.n

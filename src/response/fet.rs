@@ -15,15 +15,18 @@
 //! ψ_g = g·Δψ/4) and 4N_t·n unknowns, ordered node-major: ξ[g·n + i].
 //!
 //! Newton (§5.4): R_e = ∫_e 𝐇ᵀQ dψ, J_e = ∫_e 𝐇ᵀ K_t 𝐇 dψ with
-//! K_t = [∂F/∂p, ∂F/∂ṗ; 0, M], Gauss–Legendre quadrature per element, J Δξ = −R,
+//! K_t = [∂F/∂p, ∂F/∂ṗ; 0, M], Gauss–Legendre quadrature per element, J Δξ = −R (J factored by
+//! condensing each element's interior nodes, [`super::fet_factor`]),
 //! converged when ‖Δξ‖∞ < tolerance. The system supplies its own tangents.
 //!
 //! Implicit sensitivities (§9.3): at the converged ξ, dξ/dD = −J⁻¹ ∂R/∂D with
 //! ∂R/∂D = Σ_e ∫_e Hᵀ ∂F/∂D dψ (M independent of D).
 
+use super::fet_factor::FetFactor;
 use crate::scalar::Scalar;
 use nalgebra::{DMatrix, DVector};
 use std::f64::consts::PI;
+use std::sync::Arc;
 
 /// One evaluation of the right-hand side F of M p̈ = F and its tangents.
 #[derive(Debug, Clone, PartialEq)]
@@ -402,6 +405,8 @@ pub struct FetSolution {
     pub info: FetInfo,
     gauss_points: usize,
     jacobian: DMatrix<f64>,
+    /// The factorized `jacobian` (shared by clones; `None` for [`FetSolution::with_nodes`]).
+    factor: Option<Arc<FetFactor>>,
 }
 
 /// Solve M p̈ = F(ψ, p, ṗ) periodically by the FET, starting from ξ = 0.
@@ -456,8 +461,10 @@ pub fn solve_from<S: PeriodicSystem + ?Sized>(
         if !all_finite(&r) || jac.iter().any(|x| !x.is_finite()) {
             return Err(FetError::NonFinite { iteration: it });
         }
-        let delta = crate::linalg::DenseLu::new(&jac)
-            .and_then(|lu| lu.solve(&(-&r)))
+        let factor =
+            FetFactor::new(&jac, n, nt).ok_or(FetError::SingularJacobian { iteration: it })?;
+        let delta = factor
+            .solve(&(-&r))
             .ok_or(FetError::SingularJacobian { iteration: it })?;
         if !all_finite(&delta) {
             return Err(FetError::SingularJacobian { iteration: it });
@@ -484,6 +491,7 @@ pub fn solve_from<S: PeriodicSystem + ?Sized>(
                 },
                 gauss_points: settings.gauss_points,
                 jacobian: jac,
+                factor: Some(Arc::new(factor)),
             });
         }
     }
@@ -525,12 +533,19 @@ impl FetSolution {
             info: self.info,
             gauss_points: self.gauss_points,
             jacobian: DMatrix::zeros(0, 0),
+            factor: None,
         }
     }
 
     /// The Newton Jacobian J = ∂R/∂ξ assembled at the converged solution.
     pub fn jacobian(&self) -> &DMatrix<f64> {
         &self.jacobian
+    }
+
+    /// The factorized Newton Jacobian of the converged solution (`None` for a tangent made by
+    /// [`FetSolution::with_nodes`]).
+    pub fn factor(&self) -> Option<&FetFactor> {
+        self.factor.as_deref()
     }
 
     /// (p, ṗ) at azimuth ψ (any real ψ; wrapped into [0, 2π)). ṗ is taken from the element
@@ -629,10 +644,8 @@ impl FetSolution {
     {
         let rd = self.residual_derivative(n_d, df_dd)?;
         let out = self
-            .jacobian
-            .clone()
-            .lu()
-            .solve(&(-rd))
+            .factor()
+            .and_then(|f| f.solve_matrix(&(-rd)))
             .ok_or(FetError::SingularJacobian { iteration: 0 })?;
         if out.iter().any(|x| !x.is_finite()) {
             return Err(FetError::NonFinite { iteration: 0 });

@@ -4,6 +4,7 @@
 //!   form ∫ δyᵀ [F; M ṗ] dψ = 0 over one period, quartic Lagrange elements with wrap-around
 //!   periodicity, full Newton with the system's exact tangents, implicit sensitivities (§5.2–§5.4,
 //!   §9.3);
+//! * [`fet_factor`]: the FET Jacobian factored by condensing each element's interior nodes;
 //! * [`harmonic`]: harmonic balance by collocation on the same [`PeriodicSystem`] (§5.5), the
 //!   independent cross-check;
 //! * [`rotor`]: the modal reduction of the blade (§5.1) that turns the FE model and the strip
@@ -11,6 +12,7 @@
 //! * [`pitch`]: the modal stiffness as a function of the control pitch.
 
 pub mod fet;
+pub mod fet_factor;
 pub mod harmonic;
 pub mod pitch;
 pub mod rotor;

@@ -21,10 +21,10 @@
 
 use super::modal::ModalTangent;
 use crate::analysis::{flight_condition, AnalysisError, Case, TrimmedResponse};
-use crate::linalg::DenseLu;
 use crate::loads::force_summation::root_loads_generic;
 use crate::loads::hub::{hub_harmonics, RootLoads};
 use crate::response::fet::{residual_generic, FetError};
+use crate::response::fet_factor::FetFactor;
 use crate::response::rotor::{ModalModel, RotorSystem};
 use crate::scalar::{cholesky_solve, lift_vector};
 use nalgebra::{DMatrix, DVector};
@@ -75,7 +75,7 @@ pub struct TrimmedState<'a> {
     trimmed: &'a TrimmedResponse,
     x: Vec<f64>,
     xi: DVector<f64>,
-    jacobian: DenseLu,
+    jacobian: &'a FetFactor,
 }
 
 impl<'a> TrimmedState<'a> {
@@ -84,7 +84,7 @@ impl<'a> TrimmedState<'a> {
         model: &'a ModalModel,
         trimmed: &'a TrimmedResponse,
     ) -> Result<Self, AnalysisError> {
-        let jacobian = DenseLu::new(trimmed.response.jacobian()).ok_or(AnalysisError::Response(
+        let jacobian = trimmed.response.factor().ok_or(AnalysisError::Response(
             FetError::SingularJacobian { iteration: 0 },
         ))?;
         Ok(Self {

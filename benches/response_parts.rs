@@ -1,0 +1,80 @@
+//! Where one trimmed response of the paper's case spends its time: the pieces the coupled trim
+//! is built from, each timed alone at the converged trim (examples/optimization_uncoupled.json at
+//! (15°, 30°, 15°), μ = 0.3, 8 modes, N_t = 12).
+//!
+//! - `force_value` / `force_tangent`: one rotor force F(ψ, p, ṗ), without and with its exact
+//!   tangents ∂F/∂p, ∂F/∂ṗ (20 span points).
+//! - `fet_residual` / `fet_assembly`: the FET weak-form residual R(ξ) alone, and with its
+//!   Jacobian (N_t × 8 Gauss points of the force).
+//! - `fet_factor`: factorization of the FET Jacobian (384 unknowns).
+//! - `hub_loads`: root loads by force summation at the 64 azimuth samples, p̈ = M̄⁻¹F, and the
+//!   fixed-frame harmonics.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use rotoropt::analysis::{flight_condition, modal_model_with_parts, trimmed_response};
+use rotoropt::linalg::DenseLu;
+use rotoropt::loads::force_summation::root_loads;
+use rotoropt::loads::hub::hub_harmonics;
+use rotoropt::response::fet::{residual, PeriodicSystem};
+use rotoropt::response::rotor::RotorSystem;
+use rotoropt::spec::analysis::case_from_job;
+use serde_json::{json, Value};
+use std::hint::black_box;
+
+fn job() -> Value {
+    let mut v: Value =
+        serde_json::from_str(include_str!("../examples/optimization_uncoupled.json")).unwrap();
+    let o = v.as_object_mut().unwrap();
+    for k in ["design_variables", "constraints", "optimizer"] {
+        o.remove(k);
+    }
+    o.insert("kind".into(), json!("analysis"));
+    v
+}
+
+fn bench(c: &mut Criterion) {
+    let (_, case, _) = case_from_job(&job()).unwrap();
+    let (model, _, _) = modal_model_with_parts(&case.blade, &case.settings).unwrap();
+    let trimmed = trimmed_response(&case, &model).unwrap();
+    let flight = flight_condition(&case, &trimmed.trim_unknowns());
+    let system = RotorSystem::new(&model, &flight);
+    let xi = trimmed.response.xi();
+    let psi = 1.1;
+    let (p, pd) = trimmed.response.state(psi);
+
+    let mut g = c.benchmark_group("response_parts");
+    g.bench_function("force_value", |b| {
+        b.iter(|| system.force_value(black_box(psi), &p, &pd))
+    });
+    g.bench_function("force_tangent", |b| {
+        b.iter(|| PeriodicSystem::force(&system, black_box(psi), &p, &pd))
+    });
+    g.bench_function("fet_residual", |b| {
+        b.iter(|| residual(&system, &case.settings.fet, black_box(&xi), false).unwrap())
+    });
+    g.bench_function("fet_assembly", |b| {
+        b.iter(|| residual(&system, &case.settings.fet, black_box(&xi), true).unwrap())
+    });
+    let jac = trimmed.response.jacobian().clone();
+    g.bench_function("fet_factor", |b| {
+        b.iter(|| DenseLu::new(black_box(&jac)).unwrap())
+    });
+    g.bench_function("hub_loads", |b| {
+        b.iter(|| {
+            let n = case.settings.azimuth_samples;
+            let loads: Vec<_> = (0..n)
+                .map(|j| {
+                    let psi = 2.0 * std::f64::consts::PI * j as f64 / n as f64;
+                    let (p, pd) = trimmed.response.state(psi);
+                    let pdd = trimmed.response.acceleration(&system, psi).unwrap();
+                    root_loads(&system, psi, &p, &pd, &pdd, case.blade.root_offset())
+                })
+                .collect();
+            hub_harmonics(black_box(&loads), case.n_blades).unwrap()
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
