@@ -6,7 +6,9 @@
 //!   tangents ∂F/∂p, ∂F/∂ṗ (20 span points).
 //! - `fet_residual` / `fet_assembly`: the FET weak-form residual R(ξ) alone, and with its
 //!   Jacobian (N_t × 8 Gauss points of the force).
-//! - `fet_factor`: factorization of the FET Jacobian (384 unknowns).
+//! - `fet_factor` / `fet_factor_condensed`: factorization of the FET Jacobian (384 unknowns),
+//!   dense LU and by condensation of the element interiors.
+//! - `trimmed_response`: the whole cold-start coupled trim, for reference.
 //! - `hub_loads`: root loads by force summation at the 64 azimuth samples, p̈ = M̄⁻¹F, and the
 //!   fixed-frame harmonics.
 
@@ -16,6 +18,7 @@ use rotoropt::linalg::DenseLu;
 use rotoropt::loads::force_summation::root_loads;
 use rotoropt::loads::hub::hub_harmonics;
 use rotoropt::response::fet::{residual, PeriodicSystem};
+use rotoropt::response::fet_factor::FetFactor;
 use rotoropt::response::rotor::RotorSystem;
 use rotoropt::spec::analysis::case_from_job;
 use serde_json::{json, Value};
@@ -58,6 +61,12 @@ fn bench(c: &mut Criterion) {
     let jac = trimmed.response.jacobian().clone();
     g.bench_function("fet_factor", |b| {
         b.iter(|| DenseLu::new(black_box(&jac)).unwrap())
+    });
+    g.bench_function("fet_factor_condensed", |b| {
+        b.iter(|| FetFactor::new(black_box(&jac), 8, case.settings.fet.time_elements).unwrap())
+    });
+    g.bench_function("trimmed_response", |b| {
+        b.iter(|| trimmed_response(black_box(&case), &model).unwrap())
     });
     g.bench_function("hub_loads", |b| {
         b.iter(|| {

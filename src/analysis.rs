@@ -14,13 +14,15 @@ use crate::blade::{BladeError, BladeModel, Modes};
 use crate::loads::force_summation::root_loads;
 use crate::loads::hub::{hub_harmonics, HubError, HubHarmonics, RootLoads};
 use crate::loads::objective::objective;
-use crate::response::fet::{solve_from, FetError, FetSettings, FetSolution};
+use crate::response::fet::{solve_with_factor, FetError, FetSettings, FetSolution};
+use crate::response::fet_factor::FetFactor;
 use crate::response::pitch::{PitchInterpolant, DEFAULT_NODES, DEFAULT_PITCH_RANGE};
 use crate::response::rotor::{FlightCondition, ModalModel, RotorSystem, SpanPoint};
 use crate::trim::{self, TrimError, TrimSettings, TrimVariables, Vehicle};
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 use std::cell::RefCell;
+use std::sync::Arc;
 
 /// The modes of the trim basis (PHYSICS.md §5.1: 3 flap, 2 lag, 2 torsion, 1 axial).
 pub const PAPER_TRIM_MODES: [&str; 8] = ["1L", "1F", "2F", "2L", "1T", "3F", "2T", "1A"];
@@ -288,6 +290,18 @@ pub fn evaluate(
     x: &[f64],
     xi0: &DVector<f64>,
 ) -> Result<Evaluation, AnalysisError> {
+    evaluate_with_factor(case, model, x, xi0, None)
+}
+
+/// [`evaluate`] whose response solve starts with chord steps on `factor`, the factorized FET
+/// Jacobian of a nearby state ([`solve_with_factor`]).
+pub fn evaluate_with_factor(
+    case: &Case,
+    model: &ModalModel,
+    x: &[f64],
+    xi0: &DVector<f64>,
+    factor: Option<Arc<FetFactor>>,
+) -> Result<Evaluation, AnalysisError> {
     let flight = flight_condition(case, x);
     let (lo, hi) = model.stiffness.range();
     let peak = x[1].hypot(x[2]);
@@ -301,7 +315,7 @@ pub fn evaluate(
         }
     }
     let system = RotorSystem::new(model, &flight);
-    let response = solve_from(&system, &case.settings.fet, xi0)?;
+    let response = solve_with_factor(&system, &case.settings.fet, xi0, factor)?;
     let n = case.settings.azimuth_samples;
     let mut loads = Vec::with_capacity(n);
     for j in 0..n {
@@ -374,9 +388,13 @@ pub fn trimmed_response_from(
     );
     let k = case.vehicle.coefficient_to_load();
     let mu = case.vehicle.advance_ratio;
+    // The last FET factorization, reused (chord steps) by the next evaluation: the trim's
+    // Jacobian columns and Broyden steps change the state little.
+    let factor: RefCell<Option<Arc<FetFactor>>> = RefCell::new(None);
     let residual = |x: &[f64]| -> Result<Vec<f64>, AnalysisError> {
-        let ev = evaluate(case, model, x, &warm.borrow())?;
+        let ev = evaluate_with_factor(case, model, x, &warm.borrow(), factor.take())?;
         *warm.borrow_mut() = ev.response.xi();
+        *factor.borrow_mut() = ev.response.shared_factor();
         let vars = TrimVariables::from_array([x[0], x[1], x[2], x[3], x[4]]);
         let mut r = trim::residual(&ev.hub.steady, &vars, &case.vehicle).to_vec();
         let ct = ev.hub.steady.Fz / k;

@@ -108,6 +108,8 @@ pub enum FetError {
     NonFinite { iteration: usize },
     #[error("singular Newton Jacobian at iteration {iteration}")]
     SingularJacobian { iteration: usize },
+    #[error("the solution's Jacobian belongs to a neighbouring state (chord steps); re-solve by Newton for implicit sensitivities")]
+    StaleJacobian,
     #[error("invalid setting {field}: {reason}")]
     InvalidSettings {
         field: &'static str,
@@ -297,7 +299,15 @@ fn assemble<S: PeriodicSystem + ?Sized>(
             let (h, dh, w) = (&quad.h[q], &quad.dh[q], quad.w[q]);
             let psi = psi_e + quad.s[q] * quad.dpsi;
             let (p, pd) = interpolate(xi, e, h, dh, n, n_nodes);
-            let ev = system.force(psi, &p, &pd);
+            let ev = if with_jacobian {
+                system.force(psi, &p, &pd)
+            } else {
+                ForceEval {
+                    f: system.force_value(psi, &p, &pd),
+                    df_dp: DMatrix::zeros(n, n),
+                    df_dpdot: DMatrix::zeros(n, n),
+                }
+            };
             check_force(&ev, n)?;
             let mpd = m * &pd;
             for j in 0..5 {
@@ -405,6 +415,9 @@ pub struct FetSolution {
     pub info: FetInfo,
     gauss_points: usize,
     jacobian: DMatrix<f64>,
+    /// Whether `jacobian` and `factor` were assembled at the solution (the last iteration was a
+    /// Newton step) rather than reused from a neighbouring state (chord steps).
+    jacobian_current: bool,
     /// The factorized `jacobian` (shared by clones; `None` for [`FetSolution::with_nodes`]).
     factor: Option<Arc<FetFactor>>,
 }
@@ -419,11 +432,47 @@ pub fn solve<S: PeriodicSystem + ?Sized>(
 }
 
 /// Solve starting from the nodal vector `xi0` (node-major, length 4N_t·n), e.g. the previous
-/// trim iterate.
+/// trim iterate, by full Newton.
 pub fn solve_from<S: PeriodicSystem + ?Sized>(
     system: &S,
     settings: &FetSettings,
     xi0: &DVector<f64>,
+) -> Result<FetSolution, FetError> {
+    newton(system, settings, xi0, None, false)
+}
+
+/// Largest contraction ‖Δξ_k‖/‖Δξ_{k−1}‖ accepted from a reused (chord) factorization before
+/// the Jacobian is re-assembled at the current iterate.
+const CHORD_CONTRACTION: f64 = 0.3;
+
+/// Solve from `xi0`, first by chord iterations with `reuse` — the factorized Jacobian of a
+/// nearby solution (the previous trim iterate) — and by full Newton from the first iterate where
+/// the chord iteration contracts by less than [`CHORD_CONTRACTION`] per step (§5.4).
+///
+/// A chord step costs one residual (forces without tangents) and one back-substitution instead of
+/// an assembly with tangents and a factorization. Its convergence is linear with ratio θ; with
+/// θ ≤ 0.3 the remaining error after a step of size ‖Δξ‖ is at most θ/(1−θ)‖Δξ‖ < ‖Δξ‖, so the
+/// stopping test ‖Δξ‖∞ < tolerance means what it means for Newton. The returned solution then
+/// carries the reused factorization, which belongs to a neighbouring state: callers that need
+/// the Jacobian at the solution (implicit sensitivities, §9.5 rule 2) check
+/// [`FetSolution::jacobian_is_current`] and re-solve by full Newton from it (one iteration).
+pub fn solve_with_factor<S: PeriodicSystem + ?Sized>(
+    system: &S,
+    settings: &FetSettings,
+    xi0: &DVector<f64>,
+    reuse: Option<Arc<FetFactor>>,
+) -> Result<FetSolution, FetError> {
+    newton(system, settings, xi0, reuse, true)
+}
+
+/// The Newton iteration: full Newton (`chord` false: every iteration assembles and factors),
+/// or chord steps on the last factorization while they contract ([`solve_with_factor`]).
+fn newton<S: PeriodicSystem + ?Sized>(
+    system: &S,
+    settings: &FetSettings,
+    xi0: &DVector<f64>,
+    reuse: Option<Arc<FetFactor>>,
+    chord: bool,
 ) -> Result<FetSolution, FetError> {
     settings.validate()?;
     let n = system.dim();
@@ -456,27 +505,53 @@ pub fn solve_from<S: PeriodicSystem + ?Sized>(
     let quad = ElementQuadrature::new(nt, settings.gauss_points);
     let mut xi = xi0.clone();
     let mut step = f64::INFINITY;
+    // The factorization in use and its dense Jacobian (empty for a reused one).
+    let mut factor: Option<(Arc<FetFactor>, DMatrix<f64>)> =
+        reuse.map(|f| (f, DMatrix::zeros(0, 0)));
+    let mut last_step = f64::INFINITY;
     for it in 1..=settings.max_iterations {
-        let (r, jac) = assemble(system, &xi, nt, &quad, true)?;
-        if !all_finite(&r) || jac.iter().any(|x| !x.is_finite()) {
+        // `fresh`: the factorization is of the Jacobian at this iterate (a Newton step).
+        let (r, fresh) = match &factor {
+            Some(_) => (assemble(system, &xi, nt, &quad, false)?.0, false),
+            None => {
+                let (r, jac) = assemble(system, &xi, nt, &quad, true)?;
+                if jac.iter().any(|x| !x.is_finite()) {
+                    return Err(FetError::NonFinite { iteration: it });
+                }
+                let f = FetFactor::new(&jac, n, nt)
+                    .ok_or(FetError::SingularJacobian { iteration: it })?;
+                factor = Some((Arc::new(f), jac));
+                (r, true)
+            }
+        };
+        if !all_finite(&r) {
             return Err(FetError::NonFinite { iteration: it });
         }
-        let factor =
-            FetFactor::new(&jac, n, nt).ok_or(FetError::SingularJacobian { iteration: it })?;
         let delta = factor
-            .solve(&(-&r))
+            .as_ref()
+            .and_then(|(f, _)| f.solve(&(-&r)))
             .ok_or(FetError::SingularJacobian { iteration: it })?;
         if !all_finite(&delta) {
             return Err(FetError::SingularJacobian { iteration: it });
         }
+        let norm = inf_norm(&delta);
+        if !fresh && norm > CHORD_CONTRACTION * last_step {
+            // The chord iteration contracts too slowly here: discard this step and take a
+            // Newton step from the same iterate.
+            factor = None;
+            continue;
+        }
         xi += &delta;
-        step = inf_norm(&delta);
+        step = norm;
+        last_step = norm;
         if step < settings.tolerance {
-            // The Jacobian and residual of this last iteration belong to ξ − Δξ with
-            // ‖Δξ‖∞ < tolerance (≤ 1e-8 by validation): the exposed Jacobian is the one at the
-            // converged ξ to that accuracy, which is what exact implicit sensitivities need
-            // (§9.5 rule 2: re-factorizing is only required when the last update was not
-            // negligible), and re-assembling it would cost one more full assembly per solve.
+            let Some((f, jac)) = factor.take() else {
+                return Err(FetError::SingularJacobian { iteration: it });
+            };
+            // After a Newton step the Jacobian and residual belong to ξ − Δξ with
+            // ‖Δξ‖∞ < tolerance (≤ 1e-8 by validation): the Jacobian at the converged ξ to that
+            // accuracy, which is what exact implicit sensitivities need (§9.5 rule 2:
+            // re-factorizing is only required when the last update was not negligible).
             let nodes = (0..4 * nt)
                 .map(|g| xi.rows(g * n, n).into_owned())
                 .collect();
@@ -491,8 +566,12 @@ pub fn solve_from<S: PeriodicSystem + ?Sized>(
                 },
                 gauss_points: settings.gauss_points,
                 jacobian: jac,
-                factor: Some(Arc::new(factor)),
+                jacobian_current: fresh,
+                factor: Some(f),
             });
+        }
+        if !chord {
+            factor = None;
         }
     }
     Err(FetError::NotConverged {
@@ -533,19 +612,33 @@ impl FetSolution {
             info: self.info,
             gauss_points: self.gauss_points,
             jacobian: DMatrix::zeros(0, 0),
+            jacobian_current: false,
             factor: None,
         }
     }
 
-    /// The Newton Jacobian J = ∂R/∂ξ assembled at the converged solution.
+    /// The Newton Jacobian J = ∂R/∂ξ of the last Newton iteration (empty if the solve reused a
+    /// factorization and took only chord steps).
     pub fn jacobian(&self) -> &DMatrix<f64> {
         &self.jacobian
     }
 
-    /// The factorized Newton Jacobian of the converged solution (`None` for a tangent made by
-    /// [`FetSolution::with_nodes`]).
+    /// The factorized Newton Jacobian of the last iteration (`None` for a tangent made by
+    /// [`FetSolution::with_nodes`]): of the converged solution when
+    /// [`FetSolution::jacobian_is_current`], else a neighbouring state's (chord steps).
     pub fn factor(&self) -> Option<&FetFactor> {
         self.factor.as_deref()
+    }
+
+    /// The shared factorization, for reuse by the next solve of a nearby state.
+    pub fn shared_factor(&self) -> Option<Arc<FetFactor>> {
+        self.factor.clone()
+    }
+
+    /// Whether [`FetSolution::jacobian`] and [`FetSolution::factor`] belong to the solution
+    /// (to the tolerance of the last Newton update), as exact implicit sensitivities require.
+    pub fn jacobian_is_current(&self) -> bool {
+        self.jacobian_current
     }
 
     /// (p, ṗ) at azimuth ψ (any real ψ; wrapped into [0, 2π)). ṗ is taken from the element
@@ -642,6 +735,9 @@ impl FetSolution {
     where
         G: FnMut(f64, &DVector<f64>, &DVector<f64>) -> DMatrix<f64>,
     {
+        if !self.jacobian_current {
+            return Err(FetError::StaleJacobian);
+        }
         let rd = self.residual_derivative(n_d, df_dd)?;
         let out = self
             .factor()

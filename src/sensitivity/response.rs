@@ -23,12 +23,13 @@ use super::modal::ModalTangent;
 use crate::analysis::{flight_condition, AnalysisError, Case, TrimmedResponse};
 use crate::loads::force_summation::root_loads_generic;
 use crate::loads::hub::{hub_harmonics, RootLoads};
-use crate::response::fet::{residual_generic, FetError};
+use crate::response::fet::{residual, residual_generic, FetError};
 use crate::response::fet_factor::FetFactor;
 use crate::response::rotor::{ModalModel, RotorSystem};
 use crate::scalar::{cholesky_solve, lift_vector};
 use nalgebra::{DMatrix, DVector};
 use num_dual::{Dual64, DualNum};
+use std::sync::Arc;
 
 /// Number of trim unknowns x = (θ₀, θ_1c, θ_1s, α_s, φ_s, λ).
 pub const TRIM_UNKNOWNS: usize = 6;
@@ -75,7 +76,7 @@ pub struct TrimmedState<'a> {
     trimmed: &'a TrimmedResponse,
     x: Vec<f64>,
     xi: DVector<f64>,
-    jacobian: &'a FetFactor,
+    jacobian: Arc<FetFactor>,
 }
 
 impl<'a> TrimmedState<'a> {
@@ -84,9 +85,21 @@ impl<'a> TrimmedState<'a> {
         model: &'a ModalModel,
         trimmed: &'a TrimmedResponse,
     ) -> Result<Self, AnalysisError> {
-        let jacobian = trimmed.response.factor().ok_or(AnalysisError::Response(
-            FetError::SingularJacobian { iteration: 0 },
-        ))?;
+        let singular = AnalysisError::Response(FetError::SingularJacobian { iteration: 0 });
+        let response = &trimmed.response;
+        let jacobian = match response.shared_factor() {
+            Some(f) if response.jacobian_is_current() => f,
+            _ => {
+                // The solve ended on chord steps: the exact implicit derivative needs the
+                // Jacobian at the solution itself (§9.5 rule 2).
+                let x = trimmed.trim_unknowns();
+                let flight = flight_condition(case, &x);
+                let system = RotorSystem::new(model, &flight);
+                let (_, j) = residual(&system, &case.settings.fet, &response.xi(), true)?;
+                let n = model.labels.len();
+                Arc::new(FetFactor::new(&j, n, response.time_elements).ok_or(singular)?)
+            }
+        };
         Ok(Self {
             case,
             model,
