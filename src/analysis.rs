@@ -14,11 +14,14 @@ use crate::blade::{BladeError, BladeModel, Modes};
 use crate::loads::force_summation::root_loads;
 use crate::loads::hub::{hub_harmonics, HubError, HubHarmonics, RootLoads};
 use crate::loads::objective::objective;
-use crate::response::fet::{solve_with_factor, FetError, FetSettings, FetSolution};
+use crate::response::fet::{
+    residual as fet_residual, solve_with_factor, FetError, FetSettings, FetSolution,
+};
 use crate::response::fet_factor::FetFactor;
 use crate::response::pitch::{PitchInterpolant, DEFAULT_NODES, DEFAULT_PITCH_RANGE};
 use crate::response::rotor::{FlightCondition, ModalModel, RotorSystem, SpanPoint};
-use crate::trim::{self, TrimError, TrimSettings, TrimVariables, Vehicle};
+use crate::trim::coupled::{CoupledProblem, CoupledStart};
+use crate::trim::{self, TrimError, TrimMethod, TrimSettings, TrimVariables, Vehicle};
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 use std::cell::RefCell;
@@ -303,6 +306,21 @@ pub fn evaluate_with_factor(
     factor: Option<Arc<FetFactor>>,
 ) -> Result<Evaluation, AnalysisError> {
     let flight = flight_condition(case, x);
+    check_pitch_range(model, x)?;
+    let system = RotorSystem::new(model, &flight);
+    let response = solve_with_factor(&system, &case.settings.fet, xi0, factor)?;
+    let (root_loads, hub) = hub_loads_of(case, &system, &response)?;
+    drop(system);
+    Ok(Evaluation {
+        flight,
+        response,
+        root_loads,
+        hub,
+    })
+}
+
+/// The control pitch θ₀ ± √(θ_1c² + θ_1s²) must stay inside the modal stiffness table.
+fn check_pitch_range(model: &ModalModel, x: &[f64]) -> Result<(), AnalysisError> {
     let (lo, hi) = model.stiffness.range();
     let peak = x[1].hypot(x[2]);
     for pitch in [x[0] - peak, x[0] + peak] {
@@ -314,16 +332,23 @@ pub fn evaluate_with_factor(
             });
         }
     }
-    let system = RotorSystem::new(model, &flight);
-    let response = solve_with_factor(&system, &case.settings.fet, xi0, factor)?;
+    Ok(())
+}
+
+/// Root loads by force summation at the azimuth samples (p̈ = M̄⁻¹F) and the hub harmonics.
+fn hub_loads_of(
+    case: &Case,
+    system: &RotorSystem<'_>,
+    response: &FetSolution,
+) -> Result<(Vec<RootLoads>, HubHarmonics), AnalysisError> {
     let n = case.settings.azimuth_samples;
     let mut loads = Vec::with_capacity(n);
     for j in 0..n {
         let psi = 2.0 * std::f64::consts::PI * j as f64 / n as f64;
         let (p, pd) = response.state(psi);
-        let pdd = response.acceleration(&system, psi)?;
+        let pdd = response.acceleration(system, psi)?;
         loads.push(root_loads(
-            &system,
+            system,
             psi,
             &p,
             &pd,
@@ -332,13 +357,69 @@ pub fn evaluate_with_factor(
         ));
     }
     let hub = hub_harmonics(&loads, case.n_blades)?;
-    drop(system);
-    Ok(Evaluation {
-        flight,
-        response,
-        root_loads: loads,
-        hub,
-    })
+    Ok((loads, hub))
+}
+
+/// The trim residual r (five equilibrium residuals and the Glauert inflow residual, §7.3) for
+/// trim unknowns x and steady hub loads.
+fn trim_residual_of(case: &Case, x: &[f64], hub: &HubHarmonics) -> Vec<f64> {
+    let k = case.vehicle.coefficient_to_load();
+    let mu = case.vehicle.advance_ratio;
+    let vars = TrimVariables::from_array([x[0], x[1], x[2], x[3], x[4]]);
+    let mut r = trim::residual(&hub.steady, &vars, &case.vehicle).to_vec();
+    let ct = hub.steady.Fz / k;
+    let lambda = x[5];
+    r.push(lambda - mu * x[3].tan() - ct / (2.0 * (mu * mu + lambda * lambda).sqrt()));
+    r
+}
+
+/// The coupled response–trim problem of the paper's analysis ([`crate::trim::coupled`]).
+struct CoupledRotor<'a> {
+    case: &'a Case,
+    model: &'a ModalModel,
+}
+
+impl CoupledRotor<'_> {
+    fn template(&self, xi: &DVector<f64>) -> FetSolution {
+        FetSolution::from_nodal(&self.case.settings.fet, self.model.labels.len(), xi)
+    }
+}
+
+impl CoupledProblem for CoupledRotor<'_> {
+    type Error = AnalysisError;
+    fn fet_residual(&self, x: &[f64], xi: &DVector<f64>) -> Result<DVector<f64>, AnalysisError> {
+        check_pitch_range(self.model, x)?;
+        let flight = flight_condition(self.case, x);
+        let system = RotorSystem::new(self.model, &flight);
+        Ok(fet_residual(&system, &self.case.settings.fet, xi, false)?.0)
+    }
+    fn fet_factor(
+        &self,
+        x: &[f64],
+        xi: &DVector<f64>,
+    ) -> Result<(DVector<f64>, FetFactor), AnalysisError> {
+        check_pitch_range(self.model, x)?;
+        let flight = flight_condition(self.case, x);
+        let system = RotorSystem::new(self.model, &flight);
+        let (r, j) = fet_residual(&system, &self.case.settings.fet, xi, true)?;
+        let f = FetFactor::new(
+            &j,
+            self.model.labels.len(),
+            self.case.settings.fet.time_elements,
+        )
+        .ok_or(FetError::SingularJacobian { iteration: 0 })?;
+        Ok((r, f))
+    }
+    fn trim_residual(&self, x: &[f64], xi: &DVector<f64>) -> Result<Vec<f64>, AnalysisError> {
+        check_pitch_range(self.model, x)?;
+        let flight = flight_condition(self.case, x);
+        let system = RotorSystem::new(self.model, &flight);
+        let (_, hub) = hub_loads_of(self.case, &system, &self.template(xi))?;
+        Ok(trim_residual_of(self.case, x, &hub))
+    }
+    fn singular(&self, iteration: usize) -> AnalysisError {
+        AnalysisError::Response(FetError::SingularJacobian { iteration })
+    }
 }
 
 /// A rigid-blade starting point for the trim (PHYSICS.md §7.3 step 1; closed forms of [J80]).
@@ -364,7 +445,12 @@ pub fn initial_trim(case: &Case) -> Vec<f64> {
 pub struct TrimStart {
     pub unknowns: Vec<f64>,
     pub xi: DVector<f64>,
+    /// The exact trim Jacobian S = dr/dx (6 × 6).
     pub jacobian: Option<DMatrix<f64>>,
+    /// The response tangent dξ/dx at fixed design (4N_t·n × 6), for the coupled trim.
+    pub response_tangent: Option<DMatrix<f64>>,
+    /// The FET factorization of the neighbour, for chord steps.
+    pub factor: Option<Arc<FetFactor>>,
 }
 
 /// Solve the coupled trim (§7) and return the trimmed response.
@@ -381,13 +467,129 @@ pub fn trimmed_response_from(
 ) -> Result<TrimmedResponse, AnalysisError> {
     let n_xi = 4 * case.settings.fet.time_elements * model.labels.len();
     let start = start.filter(|s| s.unknowns.len() == 6 && s.xi.len() == n_xi);
+    match case.settings.trim.method {
+        TrimMethod::Coupled => coupled_trim(case, model, start),
+        TrimMethod::Nested => nested_trim(case, model, start),
+    }
+}
+
+fn trim_failure(e: TrimError<AnalysisError>) -> AnalysisError {
+    match e {
+        TrimError::Analysis(a) => a,
+        TrimError::NotConverged {
+            iterations,
+            residual,
+            ..
+        } => AnalysisError::Trim {
+            message: format!("trim did not converge in {iterations} iterations"),
+            residual,
+            iterations,
+        },
+        TrimError::SingularJacobian { iteration } => AnalysisError::Trim {
+            message: "trim Jacobian is singular".into(),
+            residual: vec![],
+            iterations: iteration,
+        },
+        TrimError::NonFinite {
+            iteration,
+            residual,
+        } => AnalysisError::Trim {
+            message: "trim residual is not finite".into(),
+            residual,
+            iterations: iteration,
+        },
+    }
+}
+
+/// The converged state (x, ξ) packaged with its hub loads and J.
+fn trimmed_at(
+    case: &Case,
+    model: &ModalModel,
+    x: &[f64],
+    response: FetSolution,
+    iterations: usize,
+    evaluations: usize,
+    residual: Vec<f64>,
+) -> Result<TrimmedResponse, AnalysisError> {
+    let flight = flight_condition(case, x);
+    let system = RotorSystem::new(model, &flight);
+    let (root_loads, hub) = hub_loads_of(case, &system, &response)?;
+    drop(system);
+    let k = case.vehicle.coefficient_to_load();
+    Ok(TrimmedResponse {
+        controls: TrimVariables::from_array([x[0], x[1], x[2], x[3], x[4]]),
+        inflow: flight.inflow,
+        thrust_coefficient: hub.steady.Fz / k,
+        objective: objective(&hub.amplitude, true),
+        response,
+        hub,
+        root_loads,
+        trim_iterations: iterations,
+        trim_evaluations: evaluations,
+        trim_residual: residual,
+    })
+}
+
+/// The coupled trim ([`crate::trim::coupled`]): response and trim iterated together.
+fn coupled_trim(
+    case: &Case,
+    model: &ModalModel,
+    start: Option<&TrimStart>,
+) -> Result<TrimmedResponse, AnalysisError> {
+    let n_xi = 4 * case.settings.fet.time_elements * model.labels.len();
+    let begin = match start {
+        Some(s) => CoupledStart {
+            x: s.unknowns.clone(),
+            xi: s.xi.clone(),
+            factor: s.factor.clone(),
+            tangents: s.response_tangent.clone().zip(s.jacobian.clone()),
+        },
+        None => CoupledStart {
+            x: initial_trim(case),
+            xi: DVector::zeros(n_xi),
+            factor: None,
+            tangents: None,
+        },
+    };
+    let problem = CoupledRotor { case, model };
+    let sol = crate::trim::coupled::solve(
+        &problem,
+        begin,
+        &case.settings.trim,
+        case.settings.fet.tolerance,
+    )
+    .map_err(trim_failure)?;
+    let info = crate::response::FetInfo {
+        iterations: sol.info.iterations,
+        residual_norm: f64::NAN,
+        step_norm: sol.fet_step,
+    };
+    let response = FetSolution::from_nodal(&case.settings.fet, model.labels.len(), &sol.xi)
+        .with_factor(sol.factor, info);
+    trimmed_at(
+        case,
+        model,
+        &sol.x,
+        response,
+        sol.info.iterations,
+        sol.info.evaluations,
+        sol.info.residual,
+    )
+}
+
+/// The nested trim: a converged FET response at every trim evaluation, modified Newton on the
+/// trim unknowns ([`crate::trim::newton`]).
+fn nested_trim(
+    case: &Case,
+    model: &ModalModel,
+    start: Option<&TrimStart>,
+) -> Result<TrimmedResponse, AnalysisError> {
+    let n_xi = 4 * case.settings.fet.time_elements * model.labels.len();
     let warm = RefCell::new(
         start
             .map(|s| s.xi.clone())
             .unwrap_or_else(|| DVector::<f64>::zeros(n_xi)),
     );
-    let k = case.vehicle.coefficient_to_load();
-    let mu = case.vehicle.advance_ratio;
     // The last FET factorization, reused (chord steps) by the next evaluation: the trim's
     // Jacobian columns and Broyden steps change the state little.
     let factor: RefCell<Option<Arc<FetFactor>>> = RefCell::new(None);
@@ -395,57 +597,26 @@ pub fn trimmed_response_from(
         let ev = evaluate_with_factor(case, model, x, &warm.borrow(), factor.take())?;
         *warm.borrow_mut() = ev.response.xi();
         *factor.borrow_mut() = ev.response.shared_factor();
-        let vars = TrimVariables::from_array([x[0], x[1], x[2], x[3], x[4]]);
-        let mut r = trim::residual(&ev.hub.steady, &vars, &case.vehicle).to_vec();
-        let ct = ev.hub.steady.Fz / k;
-        let lambda = x[5];
-        r.push(lambda - mu * x[3].tan() - ct / (2.0 * (mu * mu + lambda * lambda).sqrt()));
-        Ok(r)
+        Ok(trim_residual_of(case, x, &ev.hub))
     };
     let x0 = start
         .map(|s| s.unknowns.clone())
         .unwrap_or_else(|| initial_trim(case));
     let jacobian = start.and_then(|s| s.jacobian.clone());
     let (x, info) = trim::solve_with_jacobian(residual, &x0, &case.settings.trim, jacobian)
-        .map_err(|e| match e {
-            TrimError::Analysis(a) => a,
-            TrimError::NotConverged {
-                iterations,
-                residual,
-                ..
-            } => AnalysisError::Trim {
-                message: format!("trim did not converge in {iterations} iterations"),
-                residual,
-                iterations,
-            },
-            TrimError::SingularJacobian { iteration } => AnalysisError::Trim {
-                message: "trim Jacobian is singular".into(),
-                residual: vec![],
-                iterations: iteration,
-            },
-            TrimError::NonFinite {
-                iteration,
-                residual,
-            } => AnalysisError::Trim {
-                message: "trim residual is not finite".into(),
-                residual,
-                iterations: iteration,
-            },
-        })?;
+        .map_err(trim_failure)?;
+    // A last full-Newton solve from the converged state: its Jacobian is the one at the
+    // solution (one iteration).
     let ev = evaluate(case, model, &x, &warm.borrow())?;
-    let objective = objective(&ev.hub.amplitude, true);
-    Ok(TrimmedResponse {
-        controls: TrimVariables::from_array([x[0], x[1], x[2], x[3], x[4]]),
-        inflow: ev.flight.inflow,
-        thrust_coefficient: ev.hub.steady.Fz / k,
-        response: ev.response,
-        hub: ev.hub,
-        root_loads: ev.root_loads,
-        objective,
-        trim_iterations: info.iterations,
-        trim_evaluations: info.evaluations,
-        trim_residual: info.residual,
-    })
+    trimmed_at(
+        case,
+        model,
+        &x,
+        ev.response,
+        info.iterations,
+        info.evaluations,
+        info.residual,
+    )
 }
 
 /// The linearized periodic system about the trimmed response (PHYSICS.md §8.1):

@@ -393,6 +393,10 @@ fn analyse(
         unknowns: trimmed.trim_unknowns(),
         xi: trimmed.response.xi(),
         jacobian: sens.as_ref().map(|s| s.trim_jacobian.clone()),
+        response_tangent: sens.as_ref().map(|s| s.response_tangent.clone()),
+        // The FET factorization belongs to this design's modal model; the next design has
+        // another basis, so it starts with a fresh one (the tangents carry over well).
+        factor: None,
     };
     Ok(Point {
         objective: trimmed.objective,

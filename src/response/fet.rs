@@ -581,6 +581,42 @@ fn newton<S: PeriodicSystem + ?Sized>(
 }
 
 impl FetSolution {
+    /// The solution with nodal vector `xi` (node-major) on the discretization of `settings`,
+    /// `dim` coordinates per node, without a Jacobian (e.g. a coupled trim's state).
+    pub fn from_nodal(settings: &FetSettings, dim: usize, xi: &DVector<f64>) -> FetSolution {
+        let nt = settings.time_elements;
+        FetSolution {
+            time_elements: nt,
+            dim,
+            nodes: (0..4 * nt)
+                .map(|g| {
+                    let mut v = DVector::zeros(dim);
+                    for i in 0..dim {
+                        v[i] = xi.get(g * dim + i).copied().unwrap_or(0.0);
+                    }
+                    v
+                })
+                .collect(),
+            info: FetInfo {
+                iterations: 0,
+                residual_norm: f64::NAN,
+                step_norm: f64::NAN,
+            },
+            gauss_points: settings.gauss_points,
+            jacobian: DMatrix::zeros(0, 0),
+            jacobian_current: false,
+            factor: None,
+        }
+    }
+
+    /// This solution with a (neighbouring state's) factorization and solver statistics.
+    pub fn with_factor(mut self, factor: Arc<FetFactor>, info: FetInfo) -> FetSolution {
+        self.factor = Some(factor);
+        self.jacobian_current = false;
+        self.info = info;
+        self
+    }
+
     /// Azimuths of the nodes ψ_g = 2πg/(4N_t).
     pub fn node_azimuths(&self) -> Vec<f64> {
         let n_nodes = 4 * self.time_elements;

@@ -47,6 +47,8 @@ pub struct AnalysisSensitivities {
     /// The exact trim Jacobian ∂r/∂x at the solution (6 × 6), a warm start for a neighbouring
     /// design's trim.
     pub trim_jacobian: nalgebra::DMatrix<f64>,
+    /// dξ/dx at fixed design (4N_t·n × 6), with `trim_jacobian` a warm start for the coupled trim.
+    pub response_tangent: nalgebra::DMatrix<f64>,
 }
 
 /// The exact sensitivities of a trimmed analysis for the named section-stiffness derivatives.
@@ -77,7 +79,7 @@ pub fn analysis_sensitivities(
         })
         .collect::<Result<Vec<_>, _>>()?;
     let state = TrimmedState::new(case, model, trimmed)?;
-    let (trim_jacobian, tangents) = state.design_tangents(&modal)?;
+    let (trim_jacobian, response_tangent, tangents) = state.design_tangents(&modal)?;
     let stability = if with_stability {
         Some(stability_sensitivities(
             case, model, trimmed, &modal, &tangents,
@@ -92,5 +94,6 @@ pub fn analysis_sensitivities(
         trim: tangents.iter().map(|t| t.unknowns).collect(),
         stability,
         trim_jacobian,
+        response_tangent,
     })
 }

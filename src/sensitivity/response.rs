@@ -228,13 +228,17 @@ impl<'a> TrimmedState<'a> {
         Ok((jx, dirs))
     }
 
-    /// The exact trim Jacobian and the total derivative of the trimmed solution along each
-    /// design direction.
+    /// The exact trim Jacobian, the response tangent dξ/dx at fixed design (columns per trim
+    /// unknown) and the total derivative of the trimmed solution along each design direction.
     pub fn design_tangents(
         &self,
         tangents: &[ModalTangent],
-    ) -> Result<(DMatrix<f64>, Vec<TrimmedTangent>), AnalysisError> {
+    ) -> Result<(DMatrix<f64>, DMatrix<f64>, Vec<TrimmedTangent>), AnalysisError> {
         let (jx, dirs) = self.trim_directions()?;
+        let mut response_tangent = DMatrix::zeros(self.xi.len(), TRIM_UNKNOWNS);
+        for (i, (w, _)) in dirs.iter().enumerate() {
+            response_tangent.set_column(i, w);
+        }
         let lu = jx.clone().lu();
         let amplitude = &self.trimmed.hub;
         let mut out = Vec::with_capacity(tangents.len());
@@ -264,7 +268,7 @@ impl<'a> TrimmedState<'a> {
                 objective,
             });
         }
-        Ok((jx, out))
+        Ok((jx, response_tangent, out))
     }
 }
 

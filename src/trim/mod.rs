@@ -3,10 +3,12 @@
 //! steady hub moments vanish about the CG.
 //!
 //! - [`equilibrium`]: the five equilibrium residuals and the frames.
-//! - [`newton`]: the bounded modified-Newton iteration with typed failures.
+//! - [`newton`]: the bounded modified-Newton iteration with typed failures (nested method).
+//! - [`coupled`]: the response and the trim iterated together (default method).
 
+pub mod coupled;
 pub mod equilibrium;
 pub mod newton;
 
 pub use equilibrium::{residual, TrimVariables, Vehicle};
-pub use newton::{solve, solve_with_jacobian, TrimError, TrimInfo, TrimSettings};
+pub use newton::{solve, solve_with_jacobian, TrimError, TrimInfo, TrimMethod, TrimSettings};

@@ -20,8 +20,22 @@ pub struct TrimSettings {
     pub relaxation: f64,
     /// Forward-difference perturbation of each trim variable, degrees.
     pub perturbation_deg: f64,
-    /// Recompute the finite-difference Jacobian every iteration instead of Broyden updates.
+    /// Recompute the finite-difference Jacobian every iteration instead of Broyden updates
+    /// (coupled method: rebuild the FET factorization and the tangents every sweep).
     pub full_newton: bool,
+    /// How the response and the trim are iterated [PROJECT CHOICE]: `coupled` (default, one
+    /// response chord step per trim step, [`super::coupled`]) or `nested` (a converged response
+    /// at every trim evaluation, this module). Both solve the same equations.
+    pub method: TrimMethod,
+}
+
+/// The trim iteration scheme ([`TrimSettings::method`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TrimMethod {
+    #[default]
+    Coupled,
+    Nested,
 }
 
 impl Default for TrimSettings {
@@ -32,6 +46,7 @@ impl Default for TrimSettings {
             relaxation: 1.0,
             perturbation_deg: 0.1,
             full_newton: false,
+            method: TrimMethod::Coupled,
         }
     }
 }

@@ -1,0 +1,354 @@
+//! The coupled trim: the FET response and the trim unknowns iterated together (PHYSICS.md §7.3,
+//! §5.4), instead of converging the response at every trim evaluation.
+//!
+//! Unknowns: the FET nodal vector ξ (4N_t·n) and the trim unknowns x (θ₀, θ_1c, θ_1s, α_s, φ_s, λ);
+//! equations: the FET residual R(ξ, x) = 0 and the trim residual r(ξ, x) = 0. With the FET
+//! Jacobian J = ∂R/∂ξ factorized once, the response tangent B = dξ/dx|_R=0 = −J⁻¹ ∂R/∂x and the
+//! total trim Jacobian S = ∂r/∂x + ∂r/∂ξ B (both by forward differences, h = `perturbation_deg`),
+//! one iteration is a block Gauss–Seidel sweep:
+//!
+//! ```text
+//! ξ ← ξ − J⁻¹ R(ξ, x)                 (chord step of the response at fixed x)
+//! r = r(ξ, x);  converged if ‖Δξ‖∞ < tol_FET and ‖r‖∞ < tol_trim
+//! Δx = −β S⁻¹ r;  x ← x + Δx;  ξ ← ξ + B Δx   (trim step, the response moved with it to first order)
+//! ```
+//!
+//! Each sweep costs one force-only FET residual and one hub-load evaluation. The rotor response is
+//! nearly linear in ξ (a chord step contracts the response error about 25-fold on the paper's
+//! case), so the sweep converges at the rate set by how much S and B change along the way; if a
+//! sweep fails to halve the trim residual after the first two, J, B and S are rebuilt at the
+//! current state. The solution is the same as that of the nested iteration
+//! ([`super::newton`] around converged responses) — the equations are — only cheaper to reach.
+
+use super::newton::{TrimError, TrimInfo, TrimSettings};
+use crate::response::fet_factor::FetFactor;
+use nalgebra::{DMatrix, DVector};
+use std::sync::Arc;
+
+/// The coupled problem, evaluated by the analysis.
+pub trait CoupledProblem {
+    type Error;
+    /// R(ξ, x) (forces without tangents).
+    fn fet_residual(&self, x: &[f64], xi: &DVector<f64>) -> Result<DVector<f64>, Self::Error>;
+    /// R(ξ, x) and the factorized J = ∂R/∂ξ.
+    fn fet_factor(
+        &self,
+        x: &[f64],
+        xi: &DVector<f64>,
+    ) -> Result<(DVector<f64>, FetFactor), Self::Error>;
+    /// r(ξ, x): the equilibrium and inflow residuals.
+    fn trim_residual(&self, x: &[f64], xi: &DVector<f64>) -> Result<Vec<f64>, Self::Error>;
+    /// The error for a singular FET Jacobian at a sweep.
+    fn singular(&self, iteration: usize) -> Self::Error;
+}
+
+/// Where the coupled iteration starts; the optional parts come from a converged neighbour.
+#[derive(Debug, Clone)]
+pub struct CoupledStart {
+    pub x: Vec<f64>,
+    pub xi: DVector<f64>,
+    pub factor: Option<Arc<FetFactor>>,
+    /// dξ/dx (4N_t·n × 6) and S (6 × 6); used only when both are given.
+    pub tangents: Option<(DMatrix<f64>, DMatrix<f64>)>,
+}
+
+/// The converged coupled state.
+#[derive(Debug, Clone)]
+pub struct CoupledSolution {
+    pub x: Vec<f64>,
+    pub xi: DVector<f64>,
+    /// The FET factorization last used (of a state near the solution, not at it).
+    pub factor: Arc<FetFactor>,
+    /// Trim iterations (sweeps), analyses (hub-load evaluations), last residuals.
+    pub info: TrimInfo,
+    /// ‖Δξ‖∞ of the last response step.
+    pub fet_step: f64,
+    /// Times J, B and S were built.
+    pub rebuilds: usize,
+}
+
+fn max_abs(v: &[f64]) -> f64 {
+    v.iter().fold(0.0f64, |m, a| m.max(a.abs()))
+}
+
+fn finite_or<E>(r: Vec<f64>, n: usize, iteration: usize) -> Result<Vec<f64>, TrimError<E>> {
+    if r.len() != n || r.iter().any(|v| !v.is_finite()) {
+        return Err(TrimError::NonFinite {
+            iteration,
+            residual: r,
+        });
+    }
+    Ok(r)
+}
+
+/// B = −J⁻¹ ∂R/∂x and S = ∂r/∂x + ∂r/∂ξ B at (ξ, x) by forward differences.
+fn tangents<P: CoupledProblem>(
+    p: &P,
+    factor: &FetFactor,
+    x: &[f64],
+    xi: &DVector<f64>,
+    h: f64,
+    iteration: usize,
+    evaluations: &mut usize,
+) -> Result<(DMatrix<f64>, DMatrix<f64>), TrimError<P::Error>> {
+    let n = x.len();
+    let r0 = p.fet_residual(x, xi).map_err(TrimError::Analysis)?;
+    let t0 = finite_or(
+        p.trim_residual(x, xi).map_err(TrimError::Analysis)?,
+        n,
+        iteration,
+    )?;
+    *evaluations += 1;
+    let mut b = DMatrix::zeros(xi.len(), n);
+    let mut s = DMatrix::zeros(n, n);
+    for k in 0..n {
+        let mut xk = x.to_vec();
+        xk[k] += h;
+        let rk = p.fet_residual(&xk, xi).map_err(TrimError::Analysis)?;
+        let bk = factor
+            .solve(&((r0.clone() - rk) / h))
+            .ok_or_else(|| TrimError::Analysis(p.singular(iteration)))?;
+        let xi_k = xi + &bk * h;
+        let tk = finite_or(
+            p.trim_residual(&xk, &xi_k).map_err(TrimError::Analysis)?,
+            n,
+            iteration,
+        )?;
+        *evaluations += 1;
+        for i in 0..n {
+            s[(i, k)] = (tk[i] - t0[i]) / h;
+        }
+        b.set_column(k, &bk);
+    }
+    Ok((b, s))
+}
+
+/// Solve R = 0, r = 0 from `start` with FET tolerance `fet_tolerance` (on ‖Δξ‖∞) and the trim
+/// settings (tolerance on ‖r‖∞, iteration bound, relaxation β, difference step).
+pub fn solve<P: CoupledProblem>(
+    p: &P,
+    start: CoupledStart,
+    settings: &TrimSettings,
+    fet_tolerance: f64,
+) -> Result<CoupledSolution, TrimError<P::Error>> {
+    let n = start.x.len();
+    let h = settings.perturbation_deg.to_radians();
+    let mut x = start.x;
+    let mut xi = start.xi;
+    let mut evaluations = 0usize;
+    let mut rebuilds = 0usize;
+    let given = start
+        .tangents
+        .filter(|(b, s)| b.shape() == (xi.len(), n) && s.shape() == (n, n))
+        .filter(|_| !settings.full_newton);
+    let factor = match start.factor.filter(|_| !settings.full_newton) {
+        Some(f) => f,
+        None => {
+            // One Newton step of the response at the starting controls.
+            let (r, f) = p.fet_factor(&x, &xi).map_err(TrimError::Analysis)?;
+            let d = f
+                .solve(&(-r))
+                .ok_or_else(|| TrimError::Analysis(p.singular(0)))?;
+            xi += d;
+            Arc::new(f)
+        }
+    };
+    let (mut b, mut s) = match given {
+        Some(t) => t,
+        None => {
+            rebuilds += 1;
+            tangents(p, &factor, &x, &xi, h, 0, &mut evaluations)?
+        }
+    };
+    let mut factor = factor;
+    let mut last_fet = f64::INFINITY;
+    let mut last_r = f64::INFINITY;
+    let mut slow_sweeps = 0usize;
+    let mut r = vec![f64::INFINITY; n];
+    // The previous sweep's trim step and residual, for Broyden's update of S.
+    let mut previous: Option<(DVector<f64>, Vec<f64>)> = None;
+    for iteration in 0..settings.max_iterations {
+        let res = p.fet_residual(&x, &xi).map_err(TrimError::Analysis)?;
+        let d = factor
+            .solve(&(-res))
+            .ok_or_else(|| TrimError::Analysis(p.singular(iteration)))?;
+        let fet_step = d.amax();
+        xi += d;
+        r = finite_or(
+            p.trim_residual(&x, &xi).map_err(TrimError::Analysis)?,
+            n,
+            iteration,
+        )?;
+        evaluations += 1;
+        if let Some((dx, r_prev)) = previous.take() {
+            // Broyden's "good" update S += (Δr − S Δx) Δxᵀ / (Δxᵀ Δx): the residual change over
+            // a sweep measures the total derivative along the step (the response has followed).
+            let denom = dx.dot(&dx);
+            if denom > 0.0 {
+                let dr = DVector::from_iterator(n, r.iter().zip(&r_prev).map(|(a, b)| a - b));
+                let corr = (dr - &s * &dx) * dx.transpose() / denom;
+                s += corr;
+            }
+        }
+        let r_norm = max_abs(&r);
+        if r_norm < settings.tolerance {
+            // The trim is satisfied: finish the response by chord steps at fixed x (each
+            // contracts like the FET's own chord iteration), then check r once more there.
+            let mut step = fet_step;
+            let mut chord_steps = 0;
+            while step >= fet_tolerance && chord_steps < settings.max_iterations {
+                let res = p.fet_residual(&x, &xi).map_err(TrimError::Analysis)?;
+                let d = factor
+                    .solve(&(-res))
+                    .ok_or_else(|| TrimError::Analysis(p.singular(iteration)))?;
+                let next = d.amax();
+                xi += d;
+                chord_steps += 1;
+                if next > 0.5 * step {
+                    step = next;
+                    break;
+                }
+                step = next;
+            }
+            if step < fet_tolerance {
+                if chord_steps > 0 {
+                    r = finite_or(
+                        p.trim_residual(&x, &xi).map_err(TrimError::Analysis)?,
+                        n,
+                        iteration,
+                    )?;
+                    evaluations += 1;
+                }
+                if max_abs(&r) < settings.tolerance {
+                    return Ok(CoupledSolution {
+                        x,
+                        xi,
+                        factor,
+                        info: TrimInfo {
+                            iterations: iteration,
+                            evaluations,
+                            residual: r,
+                        },
+                        fet_step: step,
+                        rebuilds,
+                    });
+                }
+            }
+        }
+        // Rebuild J, B, S where the sweep stopped contracting (or every sweep for full Newton).
+        slow_sweeps = if r_norm > 0.5 * last_r && r_norm > settings.tolerance {
+            slow_sweeps + 1
+        } else {
+            0
+        };
+        // The response diverging under the chord steps (a factorization from too far away, e.g.
+        // another design's) or the trim residual growing: rebuild at once.
+        let diverging = iteration >= 1
+            && (r_norm > last_r || (fet_step > 4.0 * last_fet && r_norm > 0.1 * last_r));
+        last_fet = fet_step;
+        if settings.full_newton || diverging || (iteration >= 2 && slow_sweeps >= 2) {
+            let (res, f) = p.fet_factor(&x, &xi).map_err(TrimError::Analysis)?;
+            let d = f
+                .solve(&(-res))
+                .ok_or_else(|| TrimError::Analysis(p.singular(iteration)))?;
+            xi += d;
+            let (bn, sn) = tangents(p, &f, &x, &xi, h, iteration, &mut evaluations)?;
+            factor = Arc::new(f);
+            b = bn;
+            s = sn;
+            rebuilds += 1;
+            slow_sweeps = 0;
+            previous = None;
+            r = finite_or(
+                p.trim_residual(&x, &xi).map_err(TrimError::Analysis)?,
+                n,
+                iteration,
+            )?;
+        }
+        last_r = max_abs(&r);
+        let dx = s
+            .clone()
+            .lu()
+            .solve(&(-DVector::from_column_slice(&r)))
+            .ok_or(TrimError::SingularJacobian { iteration })?
+            * settings.relaxation;
+        for (xk, d) in x.iter_mut().zip(dx.iter()) {
+            *xk += d;
+        }
+        xi += &b * &dx;
+        if !settings.full_newton {
+            previous = Some((dx, r.clone()));
+        }
+    }
+    Err(TrimError::NotConverged {
+        iterations: settings.max_iterations,
+        residual: r,
+        variables: x,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A small coupled problem with a known root: R(ξ, x) = A ξ + 0.05 ξ³ − C x (componentwise
+    /// cube, A banded with the FET ring shape for N_t = 1, n = 1 → 4 unknowns) and
+    /// r = mean(ξ)·(1, 1) + D x − t. The coupled iteration must reach R = 0, r = 0 to the
+    /// tolerances (checked on the returned state by re-evaluating both residuals).
+    struct Toy;
+    fn a() -> DMatrix<f64> {
+        DMatrix::from_row_slice(
+            4,
+            4,
+            &[
+                4.0, 1.0, 0.0, 1.0, 1.0, 4.0, 1.0, 0.0, 0.0, 1.0, 4.0, 1.0, 1.0, 0.0, 1.0, 4.0,
+            ],
+        )
+    }
+    fn c() -> DMatrix<f64> {
+        DMatrix::from_row_slice(4, 2, &[1.0, 0.2, 0.5, -0.3, -0.4, 0.1, 0.3, 0.6])
+    }
+    impl CoupledProblem for Toy {
+        type Error = ();
+        fn fet_residual(&self, x: &[f64], xi: &DVector<f64>) -> Result<DVector<f64>, ()> {
+            let xv = DVector::from_column_slice(x);
+            Ok(a() * xi + xi.map(|v| 0.05 * v * v * v) - c() * xv)
+        }
+        fn fet_factor(
+            &self,
+            x: &[f64],
+            xi: &DVector<f64>,
+        ) -> Result<(DVector<f64>, FetFactor), ()> {
+            let j = a() + DMatrix::from_diagonal(&xi.map(|v| 0.15 * v * v));
+            Ok((
+                self.fet_residual(x, xi)?,
+                FetFactor::new(&j, 1, 1).ok_or(())?,
+            ))
+        }
+        fn trim_residual(&self, x: &[f64], xi: &DVector<f64>) -> Result<Vec<f64>, ()> {
+            let m = xi.mean();
+            Ok(vec![
+                m + 2.0 * x[0] + 0.1 * x[1] * x[1] - 0.7,
+                m - x[1] + 0.3 * x[0] - 0.2,
+            ])
+        }
+        fn singular(&self, _: usize) -> () {}
+    }
+
+    #[test]
+    fn converges_on_nonlinear_toy_problem() {
+        let settings = TrimSettings::default();
+        let start = CoupledStart {
+            x: vec![0.0, 0.0],
+            xi: DVector::zeros(4),
+            factor: None,
+            tangents: None,
+        };
+        let sol = solve(&Toy, start, &settings, 1e-12).unwrap();
+        let rr = Toy.fet_residual(&sol.x, &sol.xi).unwrap();
+        let tr = Toy.trim_residual(&sol.x, &sol.xi).unwrap();
+        assert!(rr.amax() < 1e-10, "R = {rr}");
+        assert!(max_abs(&tr) < 1e-6, "r = {tr:?}");
+        assert!(sol.info.iterations < 20, "{:?}", sol.info);
+    }
+}

@@ -1,0 +1,60 @@
+//! The coupled trim (src/trim/coupled.rs: response chord steps and trim steps in one sweep) and
+//! the nested trim (src/trim/newton.rs around converged responses) solve the same equations
+//! R(ξ, x) = 0, r(ξ, x) = 0, so on the paper's case (examples/analysis_paper.json, N_t = 6 to
+//! keep the debug run short) they must reach the same trim and hub loads. Reference: the nested
+//! solution; tolerances follow from the trim tolerance 1e-6 on r (forces/W, moments/W·R): the
+//! unknowns agree to 1e-5 rad, J and the 4/rev hub loads to 1e-4 relative.
+
+use rotoropt::job::{self, NullObserver};
+use serde_json::{json, Value};
+
+fn run(method: &str) -> Value {
+    let mut doc: Value =
+        serde_json::from_str(include_str!("../examples/analysis_paper.json")).unwrap();
+    doc["discretization"]["time_elements"] = json!(6);
+    doc["settings"] = json!({"trim": {"method": method}});
+    job::run(&doc, None, &mut NullObserver).unwrap()
+}
+
+#[test]
+fn coupled_and_nested_trims_agree() {
+    let coupled = run("coupled");
+    let nested = run("nested");
+    for key in [
+        "theta0_deg",
+        "theta1c_deg",
+        "theta1s_deg",
+        "alpha_s_deg",
+        "phi_s_deg",
+    ] {
+        let a = coupled["trim"][key].as_f64().unwrap();
+        let b = nested["trim"][key].as_f64().unwrap();
+        assert!((a - b).abs().to_radians() < 1e-5, "{key}: {a} vs {b}");
+    }
+    for res in coupled["trim"]["residual"].as_array().unwrap() {
+        assert!(res.as_f64().unwrap().abs() < 1e-6, "{res}");
+    }
+    let (ja, jb) = (
+        coupled["objective"].as_f64().unwrap(),
+        nested["objective"].as_f64().unwrap(),
+    );
+    assert!((ja / jb - 1.0).abs() < 1e-4, "J {ja} vs {jb}");
+    for k in ["Fx", "Fy", "Fz", "Mx", "My", "Mz"] {
+        let a = coupled["hub_loads_4p"][k].as_f64().unwrap();
+        let b = nested["hub_loads_4p"][k].as_f64().unwrap();
+        assert!((a - b).abs() <= 1e-4 * b.abs().max(1e-6), "{k}: {a} vs {b}");
+    }
+}
+
+#[test]
+fn unknown_trim_method_is_rejected_with_its_path() {
+    let mut doc: Value =
+        serde_json::from_str(include_str!("../examples/analysis_paper.json")).unwrap();
+    doc["settings"] = json!({"trim": {"method": "secant"}});
+    let err = job::run(&doc, None, &mut NullObserver).unwrap_err();
+    let text = format!("{err:?}");
+    assert!(
+        text.contains("settings") && text.contains("method"),
+        "{text}"
+    );
+}
