@@ -169,6 +169,76 @@ pub fn lift_law<T: DualNum<Primitive = f64> + Copy>(settings: &AirfoilSettings, 
     }
 }
 
+/// dβ/dU of [`prandtl_glauert`] at speed ratio `u`, given β there (zero where β is frozen).
+pub fn prandtl_glauert_slope<T: DualNum<Primitive = f64> + Copy>(
+    settings: &AirfoilSettings,
+    u: T,
+    beta: T,
+) -> T {
+    if !settings.compressibility {
+        return T::zero();
+    }
+    let m = u * settings.tip_mach;
+    if m.re() >= 0.95 {
+        T::zero()
+    } else {
+        // β = √(1 − M²), M = M_tip U  ⇒  dβ/dU = −M M_tip / β.
+        -m * settings.tip_mach / beta
+    }
+}
+
+/// df/dα_e of the lift law, on the same branches as [`lift_law`].
+pub fn lift_law_slope<T: DualNum<Primitive = f64> + Copy>(
+    settings: &AirfoilSettings,
+    alpha_e: T,
+) -> T {
+    match settings.lift_law {
+        LiftLaw::Linear => T::one(),
+        LiftLaw::FlatPlate => (alpha_e * 2.0).cos(),
+        LiftLaw::Blended => {
+            let ab = settings.alpha_break_deg * DEG;
+            if alpha_e.re().abs() <= ab {
+                T::one()
+            } else {
+                (alpha_e * 2.0).cos() * (2.0 * ab / (2.0 * ab).sin())
+            }
+        }
+    }
+}
+
+/// Partial derivatives of the coefficients (C_m is constant).
+#[derive(Debug, Clone, Copy)]
+pub struct CoefficientSlopes<T> {
+    /// ∂C_l/∂α = a f′(α_e)/β (the reverse-flow branch shifts α by a constant).
+    pub dcl_dalpha: T,
+    /// ∂C_l/∂U = −C_l β′(U)/β (Prandtl–Glauert).
+    pub dcl_du: T,
+    /// ∂C_d/∂α = d₁ sgn α_e + 2 d₂ α_e.
+    pub dcd_dalpha: T,
+}
+
+/// [`coefficients`] and their exact partial derivatives in α and U, for the hand-chained
+/// tangents of [`super::strip_tangent`].
+pub fn coefficients_with_slopes<T: DualNum<Primitive = f64> + Copy>(
+    settings: &AirfoilSettings,
+    alpha: T,
+    u: T,
+) -> (Coefficients<T>, CoefficientSlopes<T>) {
+    let (co, beta) = coefficients_and_beta(settings, alpha, u);
+    // The sign follows num-dual's |·| (positive for +0), so the slopes match a dual evaluation.
+    let d1 = if co.alpha_e.re().is_sign_positive() {
+        settings.cd1
+    } else {
+        -settings.cd1
+    };
+    let slopes = CoefficientSlopes {
+        dcl_dalpha: lift_law_slope(settings, co.alpha_e) * settings.cl_alpha / beta,
+        dcl_du: -co.cl * prandtl_glauert_slope(settings, u, beta) / beta,
+        dcd_dalpha: co.alpha_e * (2.0 * settings.cd2) + d1,
+    };
+    (co, slopes)
+}
+
 /// Coefficients at geometric angle of attack `alpha` (already wrapped to (−π, π]) and local
 /// speed ratio `u` (for the Mach number).
 pub fn coefficients<T: DualNum<Primitive = f64> + Copy>(
@@ -176,6 +246,15 @@ pub fn coefficients<T: DualNum<Primitive = f64> + Copy>(
     alpha: T,
     u: T,
 ) -> Coefficients<T> {
+    coefficients_and_beta(settings, alpha, u).0
+}
+
+/// The coefficients and the Prandtl–Glauert factor β they were computed with.
+fn coefficients_and_beta<T: DualNum<Primitive = f64> + Copy>(
+    settings: &AirfoilSettings,
+    alpha: T,
+    u: T,
+) -> (Coefficients<T>, T) {
     let half_pi = 0.5 * PI;
     let a_re = alpha.re();
     let (alpha_e, reversed) = if a_re < -half_pi {
@@ -188,13 +267,16 @@ pub fn coefficients<T: DualNum<Primitive = f64> + Copy>(
     let beta = prandtl_glauert(settings, u);
     let cl = lift_law(settings, alpha_e) * settings.cl_alpha / beta;
     let cd = alpha_e.abs() * settings.cd1 + alpha_e * alpha_e * settings.cd2 + settings.cd0;
-    Coefficients {
-        alpha_e,
-        cl,
-        cd,
-        cm: T::from(settings.cm0),
-        reversed,
-    }
+    (
+        Coefficients {
+            alpha_e,
+            cl,
+            cd,
+            cm: T::from(settings.cm0),
+            reversed,
+        },
+        beta,
+    )
 }
 
 #[cfg(test)]

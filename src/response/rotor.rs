@@ -13,9 +13,11 @@
 //! S(x) is the blade's field matrix (rows u, u′, v, v′, v″, w, w′, w″, φ, φ′) times Φ, sampled
 //! at the spanwise Gauss points. `m x` is the centrifugal axial load of Option B, and the last
 //! term is the steady propeller moment whose linear part is already in K (§3.3). The
-//! aerodynamic loads are the strip loads of [`crate::aero::strip`]; their exact tangents come
-//! from forward-mode dual numbers over the eleven local kinematic variables
-//! (u, v, v′, w, w′, φ and the rates u̇, v̇, ẇ, ẇ′, φ̇), chained through S.
+//! aerodynamic loads are the strip loads of [`crate::aero::strip`]; their exact gradients over
+//! the eleven local kinematic variables (u, v, v′, w, w′, φ and the rates u̇, v̇, ẇ, ẇ′, φ̇)
+//! come from the hand-chained tangent of [`crate::aero::strip_tangent`] and are chained
+//! through S. The original forward-mode dual path over the same eleven variables is kept as
+//! [`RotorSystem::force_generic_dual_reference`] to verify them.
 //!
 //! Structural model: Option B (linear structure with explicit centrifugal tension) — the
 //! moderate-deflection terms of §3.7 are not included (uncertainty register item 9). The
@@ -28,6 +30,7 @@ use crate::aero::inflow::InflowField;
 use crate::aero::strip::{
     apparent_mass, section_loads, AeroConstants, FlightState, SectionKinematics,
 };
+use crate::aero::strip_tangent::{local, section_loads_tangent};
 use crate::scalar::Scalar;
 use nalgebra::{Const, DMatrix, DVector};
 use num_dual::{DualNum, DualVec};
@@ -277,8 +280,97 @@ impl PeriodicSystem for RotorSystem<'_> {
 
 impl<T: Scalar> RotorSystem<'_, T> {
     /// F(ψ, p, ṗ), ∂F/∂p and ∂F/∂ṗ in the generic scalar (the [`PeriodicSystem`] force for f64).
+    ///
+    /// The section-load gradients over the local variables come from the hand-chained exact
+    /// tangent [`section_loads_tangent`]; they are mapped to the modal coordinates by
+    /// ∂F/∂p += w S_outᵀ (G_disp S_disp), ∂F/∂ṗ += w S_outᵀ (G_rate S_rate): first the 4 × n
+    /// products a = w G S_in (each output load's gradient over the modal coordinates), then the
+    /// rank-4 update column by column (contiguous in the column-major matrices). Agrees with
+    /// [`Self::force_generic_dual_reference`] to rounding (tests/force_tangent.rs).
     #[allow(clippy::type_complexity)]
     pub fn force_generic(
+        &self,
+        psi: f64,
+        p: &DVector<T>,
+        pdot: &DVector<T>,
+    ) -> (DVector<T>, DMatrix<T>, DMatrix<T>) {
+        let n = self.model.labels.len();
+        let (tc, _, _) = self.flight.control_pitch(psi);
+        let kbar = self.model.stiffness.value(tc);
+        let mut f = -(&kbar * p) - &self.model.coriolis * pdot;
+        let mut df_dp = -kbar;
+        let mut df_dpdot = -self.model.coriolis.clone();
+        // Scratch reused over the points: the local state, the four output shape rows and the
+        // load gradients over the modal coordinates (4 × n each, row o at o·n).
+        let mut y = DVector::<T>::zeros(row::COUNT);
+        let mut ydot = DVector::<T>::zeros(row::COUNT);
+        let mut s_out = vec![T::zero(); 4 * n];
+        let mut a_disp = vec![T::zero(); 4 * n];
+        let mut a_rate = vec![T::zero(); 4 * n];
+        for pt in &self.model.points {
+            pt.shapes.mul_to(p, &mut y);
+            pt.shapes.mul_to(pdot, &mut ydot);
+            let kin = self.kinematics_as(pt, psi, &y, &ydot, |v, _| v, |v| v);
+            let lt = section_loads_tangent(
+                &kin,
+                &self.flight_state_as(pt.x, psi, |v| v),
+                &self.flight.airfoil,
+                &self.flight.aero,
+            );
+            let l = lt.loads;
+            let loads = Self::distributed(pt, tc, [l.px, l.py, l.pz, l.q_phi]);
+            for (o, &r_out) in OUT_ROWS.iter().enumerate() {
+                let so = &mut s_out[o * n..(o + 1) * n];
+                for (i, s) in so.iter_mut().enumerate() {
+                    *s = pt.shapes[(r_out, i)];
+                    f[i] += *s * loads[o] * pt.weight;
+                }
+                let g = &lt.grad[o];
+                let ad = &mut a_disp[o * n..(o + 1) * n];
+                ad.fill(T::zero());
+                for (k, &r_in) in DISP_ROWS.iter().enumerate() {
+                    // The loads do not depend on w itself (only on its slope and rate).
+                    if k == local::W {
+                        continue;
+                    }
+                    let gk = g[k] * pt.weight;
+                    for (j, a) in ad.iter_mut().enumerate() {
+                        *a += gk * pt.shapes[(r_in, j)];
+                    }
+                }
+                let ar = &mut a_rate[o * n..(o + 1) * n];
+                ar.fill(T::zero());
+                for (k, &r_in) in RATE_ROWS.iter().enumerate() {
+                    let gk = g[local::U_DOT + k] * pt.weight;
+                    for (j, a) in ar.iter_mut().enumerate() {
+                        *a += gk * pt.shapes[(r_in, j)];
+                    }
+                }
+            }
+            let cols = df_dp
+                .as_mut_slice()
+                .chunks_exact_mut(n)
+                .zip(df_dpdot.as_mut_slice().chunks_exact_mut(n));
+            for (j, (cp, cd)) in cols.enumerate() {
+                for o in 0..4 {
+                    let (ad, ar) = (a_disp[o * n + j], a_rate[o * n + j]);
+                    let so = &s_out[o * n..(o + 1) * n];
+                    for ((x, z), &si) in cp.iter_mut().zip(cd.iter_mut()).zip(so) {
+                        *x += si * ad;
+                        *z += si * ar;
+                    }
+                }
+            }
+        }
+        (f, df_dp, df_dpdot)
+    }
+
+    /// The reference for [`Self::force_generic`]: the same F, ∂F/∂p, ∂F/∂ṗ with the section
+    /// tangents from forward-mode duals over the eleven local kinematic variables pushed
+    /// through the whole strip computation [`section_loads`]. About twice the cost; kept to
+    /// verify the hand-chained tangents (tests/force_tangent.rs) and for the benches.
+    #[allow(clippy::type_complexity)]
+    pub fn force_generic_dual_reference(
         &self,
         psi: f64,
         p: &DVector<T>,
