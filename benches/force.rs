@@ -1,0 +1,48 @@
+//! The rotor force F(ψ, p, ṗ) with its exact tangents ∂F/∂p, ∂F/∂ṗ, hand-chained
+//! (`force_tangent`, what the FET and the Floquet analysis use) against the eleven-component
+//! dual reference (`force_tangent_dual_reference`), and F alone (`force_value`), at the converged
+//! trim of the paper's case (examples/optimization_uncoupled.json at (15°, 30°, 15°), μ = 0.3,
+//! 8 modes, 20 span points, ψ = 1.1), the same state as benches/response_parts.rs.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use rotoropt::analysis::{flight_condition, modal_model_with_parts, trimmed_response};
+use rotoropt::response::rotor::RotorSystem;
+use rotoropt::spec::analysis::case_from_job;
+use serde_json::{json, Value};
+use std::hint::black_box;
+
+fn job() -> Value {
+    let mut v: Value =
+        serde_json::from_str(include_str!("../examples/optimization_uncoupled.json")).unwrap();
+    let o = v.as_object_mut().unwrap();
+    for k in ["design_variables", "constraints", "optimizer"] {
+        o.remove(k);
+    }
+    o.insert("kind".into(), json!("analysis"));
+    v
+}
+
+fn bench(c: &mut Criterion) {
+    let (_, case, _) = case_from_job(&job()).unwrap();
+    let (model, _, _) = modal_model_with_parts(&case.blade, &case.settings).unwrap();
+    let trimmed = trimmed_response(&case, &model).unwrap();
+    let flight = flight_condition(&case, &trimmed.trim_unknowns());
+    let system = RotorSystem::new(&model, &flight);
+    let psi = 1.1;
+    let (p, pd) = trimmed.response.state(psi);
+
+    let mut g = c.benchmark_group("force");
+    g.bench_function("force_value", |b| {
+        b.iter(|| system.force_value(black_box(psi), &p, &pd))
+    });
+    g.bench_function("force_tangent", |b| {
+        b.iter(|| system.force_generic(black_box(psi), &p, &pd))
+    });
+    g.bench_function("force_tangent_dual_reference", |b| {
+        b.iter(|| system.force_generic_dual_reference(black_box(psi), &p, &pd))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
