@@ -127,6 +127,9 @@ pub struct RotorSystem<'a, T: Scalar = f64> {
     pub model: &'a ModalModel<T>,
     pub flight: &'a FlightCondition<T>,
     mass: DMatrix<T>,
+    /// The output-row shapes of every point side by side: column 4k + o is row
+    /// [`OUT_ROWS`]\[o\] of point k's field matrix (n × 4·points), for the tangent product.
+    out_shapes: DMatrix<T>,
 }
 
 /// Aerodynamic and total distributed loads at one point, frame R (nondimensional, §0.2).
@@ -152,10 +155,19 @@ impl<'a, T: Scalar> RotorSystem<'a, T> {
                 }
             }
         }
+        let mut out_shapes = DMatrix::<T>::zeros(n, 4 * model.points.len());
+        for (k, pt) in model.points.iter().enumerate() {
+            for (o, &r) in OUT_ROWS.iter().enumerate() {
+                for i in 0..n {
+                    out_shapes[(i, 4 * k + o)] = pt.shapes[(r, i)];
+                }
+            }
+        }
         Self {
             model,
             flight,
             mass,
+            out_shapes,
         }
     }
 
@@ -164,18 +176,19 @@ impl<'a, T: Scalar> RotorSystem<'a, T> {
         &self.mass
     }
 
-    /// The local kinematics at a point in the scalar U: `var(value, k)` makes local variable k
+    /// The local kinematics at a point in the scalar U, given the control pitch
+    /// (θ_c, θ̇_c, θ̈_c) at the azimuth: `var(value, k)` makes local variable k
     /// (u, v, v′, w, w′, φ, u̇, v̇, ẇ, ẇ′, φ̇ for k = 0…10), `lift` a known value.
     fn kinematics_as<U: DualNum<Primitive = f64> + Copy>(
         &self,
         pt: &SpanPoint<T>,
-        psi: f64,
+        control: (T, T, T),
         y: &DVector<T>,
         ydot: &DVector<T>,
         var: impl Fn(T, usize) -> U,
         lift: impl Fn(T) -> U,
     ) -> SectionKinematics<U> {
-        let (tc, tc_dot, tc_ddot) = self.flight.control_pitch(psi);
+        let (tc, tc_dot, tc_ddot) = control;
         SectionKinematics {
             x: U::from(pt.x),
             u: var(y[row::U], 0),
@@ -216,7 +229,8 @@ impl<'a, T: Scalar> RotorSystem<'a, T> {
         y: &DVector<T>,
         ydot: &DVector<T>,
     ) -> [T; 4] {
-        let kin = self.kinematics_as(pt, psi, y, ydot, |v, _| v, |v| v);
+        let control = self.flight.control_pitch(psi);
+        let kin = self.kinematics_as(pt, control, y, ydot, |v, _| v, |v| v);
         let l = section_loads(
             &kin,
             &self.flight_state_as(pt.x, psi, |v| v),
@@ -283,9 +297,10 @@ impl<T: Scalar> RotorSystem<'_, T> {
     ///
     /// The section-load gradients over the local variables come from the hand-chained exact
     /// tangent [`section_loads_tangent`]; they are mapped to the modal coordinates by
-    /// ∂F/∂p += w S_outᵀ (G_disp S_disp), ∂F/∂ṗ += w S_outᵀ (G_rate S_rate): first the 4 × n
-    /// products a = w G S_in (each output load's gradient over the modal coordinates), then the
-    /// rank-4 update column by column (contiguous in the column-major matrices). Agrees with
+    /// ∂F/∂p += w S_outᵀ (G_disp S_disp), ∂F/∂ṗ += w S_outᵀ (G_rate S_rate): per point the
+    /// 4 × n products a = w G S_in (each output load's gradient over the modal coordinates),
+    /// stacked over the points, then all rank-4 updates as one n × 4P × n product with the
+    /// constant stacked output shapes. Agrees with
     /// [`Self::force_generic_dual_reference`] to rounding (tests/force_tangent.rs).
     #[allow(clippy::type_complexity)]
     pub fn force_generic(
@@ -295,22 +310,23 @@ impl<T: Scalar> RotorSystem<'_, T> {
         pdot: &DVector<T>,
     ) -> (DVector<T>, DMatrix<T>, DMatrix<T>) {
         let n = self.model.labels.len();
-        let (tc, _, _) = self.flight.control_pitch(psi);
+        let control = self.flight.control_pitch(psi);
+        let (tc, _, _) = control;
         let kbar = self.model.stiffness.value(tc);
         let mut f = -(&kbar * p) - &self.model.coriolis * pdot;
         let mut df_dp = -kbar;
         let mut df_dpdot = -self.model.coriolis.clone();
-        // Scratch reused over the points: the local state, the four output shape rows and the
-        // load gradients over the modal coordinates (4 × n each, row o at o·n).
+        // Row 4k + o of a_disp (a_rate): w ∂l_o/∂p (∂l_o/∂ṗ) at point k, so that
+        // ∂F/∂p += S_out a_disp with S_out = self.out_shapes (one GEMM after the loop).
+        let rows = 4 * self.model.points.len();
+        let mut a_disp = DMatrix::<T>::zeros(rows, n);
+        let mut a_rate = DMatrix::<T>::zeros(rows, n);
         let mut y = DVector::<T>::zeros(row::COUNT);
         let mut ydot = DVector::<T>::zeros(row::COUNT);
-        let mut s_out = vec![T::zero(); 4 * n];
-        let mut a_disp = vec![T::zero(); 4 * n];
-        let mut a_rate = vec![T::zero(); 4 * n];
-        for pt in &self.model.points {
+        for (ip, pt) in self.model.points.iter().enumerate() {
             pt.shapes.mul_to(p, &mut y);
             pt.shapes.mul_to(pdot, &mut ydot);
-            let kin = self.kinematics_as(pt, psi, &y, &ydot, |v, _| v, |v| v);
+            let kin = self.kinematics_as(pt, control, &y, &ydot, |v, _| v, |v| v);
             let lt = section_loads_tangent(
                 &kin,
                 &self.flight_state_as(pt.x, psi, |v| v),
@@ -320,48 +336,44 @@ impl<T: Scalar> RotorSystem<'_, T> {
             let l = lt.loads;
             let loads = Self::distributed(pt, tc, [l.px, l.py, l.pz, l.q_phi]);
             for (o, &r_out) in OUT_ROWS.iter().enumerate() {
-                let so = &mut s_out[o * n..(o + 1) * n];
-                for (i, s) in so.iter_mut().enumerate() {
-                    *s = pt.shapes[(r_out, i)];
-                    f[i] += *s * loads[o] * pt.weight;
-                }
-                let g = &lt.grad[o];
-                let ad = &mut a_disp[o * n..(o + 1) * n];
-                ad.fill(T::zero());
-                for (k, &r_in) in DISP_ROWS.iter().enumerate() {
-                    // The loads do not depend on w itself (only on its slope and rate).
-                    if k == local::W {
-                        continue;
-                    }
-                    let gk = g[k] * pt.weight;
-                    for (j, a) in ad.iter_mut().enumerate() {
-                        *a += gk * pt.shapes[(r_in, j)];
-                    }
-                }
-                let ar = &mut a_rate[o * n..(o + 1) * n];
-                ar.fill(T::zero());
-                for (k, &r_in) in RATE_ROWS.iter().enumerate() {
-                    let gk = g[local::U_DOT + k] * pt.weight;
-                    for (j, a) in ar.iter_mut().enumerate() {
-                        *a += gk * pt.shapes[(r_in, j)];
-                    }
+                let s_out = pt.shapes.row(r_out);
+                for i in 0..n {
+                    f[i] += s_out[i] * loads[o] * pt.weight;
                 }
             }
-            let cols = df_dp
-                .as_mut_slice()
-                .chunks_exact_mut(n)
-                .zip(df_dpdot.as_mut_slice().chunks_exact_mut(n));
-            for (j, (cp, cd)) in cols.enumerate() {
+            // The weighted gradients over the field rows; the loads do not depend on w itself
+            // (only on its slope and rate), so that column is left out.
+            let mut g_disp = [[T::zero(); 6]; 4];
+            let mut g_rate = [[T::zero(); 5]; 4];
+            for o in 0..4 {
+                for k in 0..6 {
+                    g_disp[o][k] = lt.grad[o][k] * pt.weight;
+                }
+                for k in 0..5 {
+                    g_rate[o][k] = lt.grad[o][local::U_DOT + k] * pt.weight;
+                }
+            }
+            let nrows = pt.shapes.nrows();
+            for (j, col) in pt.shapes.as_slice().chunks_exact(nrows).enumerate() {
                 for o in 0..4 {
-                    let (ad, ar) = (a_disp[o * n + j], a_rate[o * n + j]);
-                    let so = &s_out[o * n..(o + 1) * n];
-                    for ((x, z), &si) in cp.iter_mut().zip(cd.iter_mut()).zip(so) {
-                        *x += si * ad;
-                        *z += si * ar;
+                    let mut ad = T::zero();
+                    for (k, &r_in) in DISP_ROWS.iter().enumerate() {
+                        if k != local::W {
+                            ad += g_disp[o][k] * col[r_in];
+                        }
                     }
+                    let mut ar = T::zero();
+                    for (k, &r_in) in RATE_ROWS.iter().enumerate() {
+                        ar += g_rate[o][k] * col[r_in];
+                    }
+                    a_disp[(4 * ip + o, j)] = ad;
+                    a_rate[(4 * ip + o, j)] = ar;
                 }
             }
         }
+        // Σ_points w S_outᵀ G S_in as one product (BLAS-like kernels for f64).
+        df_dp.gemm(T::one(), &self.out_shapes, &a_disp, T::one());
+        df_dpdot.gemm(T::one(), &self.out_shapes, &a_rate, T::one());
         (f, df_dp, df_dpdot)
     }
 
@@ -377,7 +389,8 @@ impl<T: Scalar> RotorSystem<'_, T> {
         pdot: &DVector<T>,
     ) -> (DVector<T>, DMatrix<T>, DMatrix<T>) {
         let n = self.model.labels.len();
-        let (tc, _, _) = self.flight.control_pitch(psi);
+        let control = self.flight.control_pitch(psi);
+        let (tc, _, _) = control;
         let kbar = self.model.stiffness.value(tc);
         let mut f = -(&kbar * p) - &self.model.coriolis * pdot;
         let mut df_dp = -kbar;
@@ -387,7 +400,7 @@ impl<T: Scalar> RotorSystem<'_, T> {
             let ydot = &pt.shapes * pdot;
             let kin = self.kinematics_as(
                 pt,
-                psi,
+                control,
                 &y,
                 &ydot,
                 |v, k| Local::<T>::from_re(v).derivative(k),
