@@ -32,10 +32,7 @@ use num_dual::DualNum;
 use std::f64::consts::PI;
 
 use super::airfoil::{coefficients_with_slopes, wrap_pi, AirfoilSettings};
-use super::strip::{
-    t_dr, up_rate_velocity_part, velocities, AeroConstants, FlightState, SectionKinematics,
-    SectionLoads, Velocities,
-};
+use super::strip::{t_dr, AeroConstants, FlightState, SectionKinematics, SectionLoads, Velocities};
 
 /// Indices of the local kinematic variables in a load gradient.
 pub mod local {
@@ -85,10 +82,11 @@ struct DLoads<T> {
 }
 
 /// The circulatory loads of [`super::strip::circulatory_loads`] (same operations) with their
-/// partials over (U_T, U_P, U_R, θ, θ̇), accumulated into `out`.
+/// partials over (U_T, U_P, U_R, θ, θ̇), accumulated into `out`; `(st, ct)` = sin_cos θ.
 fn circulatory_into<T: DualNum<Primitive = f64> + Copy>(
     vel: &Velocities<T>,
     theta: T,
+    (st, ct): (T, T),
     theta_dot: T,
     airfoil: &AirfoilSettings,
     consts: &AeroConstants,
@@ -168,7 +166,6 @@ fn circulatory_into<T: DualNum<Primitive = f64> + Copy>(
     } else {
         consts.ac_offset
     };
-    let (st, ct) = theta.sin_cos();
     let normal = fz * ct - fy * st;
     let m = u2 * co.cm * (q * cbar) + normal * x_a;
     out.f[1] += fy;
@@ -188,10 +185,14 @@ fn circulatory_into<T: DualNum<Primitive = f64> + Copy>(
 }
 
 /// The velocity-level noncirculatory loads of [`super::strip::noncirculatory_loads`] (same
-/// operations) with their partials over (U_T, θ, θ̇, w′, ẇ′), accumulated into `out`.
+/// operations) with their partials over (U_T, θ, θ̇, w′, ẇ′), accumulated into `out`;
+/// `(s, c)` = sin_cos ψ, `(st, ct)` = sin_cos θ.
+#[allow(clippy::too_many_arguments)]
 fn noncirculatory_into<T: DualNum<Primitive = f64> + Copy>(
     kin: &SectionKinematics<T>,
     flight: &FlightState<T>,
+    (s, c): (T, T),
+    (st, ct): (T, T),
     vel: &Velocities<T>,
     airfoil: &AirfoilSettings,
     consts: &AeroConstants,
@@ -201,16 +202,14 @@ fn noncirculatory_into<T: DualNum<Primitive = f64> + Copy>(
     let a = airfoil.cl_alpha;
     let k_l = PI * consts.lock_number * cbar / (12.0 * a);
     let k_m = PI * consts.lock_number * cbar * cbar / (24.0 * a);
-    let up_dot = up_rate_velocity_part(kin, flight);
+    // U̇_P = ∂λ/∂ψ + μ(ẇ′ cosψ − w′ sinψ), as in strip::up_rate_velocity_part.
+    let up_dot = flight.dlambda_dpsi + flight.mu * (kin.w_dot_prime * c - kin.w_prime * s);
     let ut_th = vel.ut * kin.theta_dot;
     let l_nc = (ut_th - up_dot + kin.theta_ddot_known * (0.25 * cbar)) * k_l;
     let m_nc = -(ut_th - up_dot * 0.5 + kin.theta_ddot_known * (3.0 / 16.0 * cbar)) * k_m;
-    let (st, ct) = kin.theta.sin_cos();
     out.f[1] += -l_nc * st;
     out.f[2] += l_nc * ct;
     out.f[3] += m_nc;
-    // U̇_P = ∂λ/∂ψ + μ(ẇ′ cosψ − w′ sinψ).
-    let (s, c) = flight.psi.sin_cos();
     let dup_dot_wxd = flight.mu * c;
     let dup_dot_wx = -flight.mu * s;
     // ∂(U_T θ̇ − U̇_P) over (U_T, θ̇, w′, ẇ′); l_nc = k_L (·), m_nc = −k_M (U_T θ̇ − ½U̇_P).
@@ -238,25 +237,49 @@ pub fn section_loads_tangent<T: DualNum<Primitive = f64> + Copy>(
     consts: &AeroConstants,
 ) -> SectionLoadsTangent<T> {
     let z = T::zero();
-    let vel = velocities(kin, flight);
-    let mut dl = DLoads {
-        f: [z; 4],
-        d: [[z; NMID]; 4],
-    };
-    circulatory_into(&vel, kin.theta, kin.theta_dot, airfoil, consts, &mut dl);
-    if airfoil.noncirculatory {
-        noncirculatory_into(kin, flight, &vel, airfoil, consts, &mut dl);
-    }
-
-    // Step 1: ∂D/∂z for D = T_DR W (only v, u̇, u, v̇, ẇ, v′, w′ enter).
-    let t = t_dr(kin.v_prime, kin.w_prime);
-    let (vp, wp) = (kin.v_prime, kin.w_prime);
+    // The velocities as in strip::velocities, keeping W and T_DR for the chain rule.
     let (s, c) = flight.psi.sin_cos();
     let w_r = [
         flight.mu * c - kin.u_dot + kin.v,
         -(kin.x + kin.u + kin.v_dot + flight.mu * s),
         -(flight.lambda + kin.w_dot),
     ];
+    let t = t_dr(kin.v_prime, kin.w_prime);
+    let wd = |i: usize| t[i][0] * w_r[0] + t[i][1] * w_r[1] + t[i][2] * w_r[2];
+    let vel = Velocities {
+        ur: wd(0),
+        ut: -wd(1),
+        up: -wd(2),
+    };
+    let sc_theta = kin.theta.sin_cos();
+    let mut dl = DLoads {
+        f: [z; 4],
+        d: [[z; NMID]; 4],
+    };
+    circulatory_into(
+        &vel,
+        kin.theta,
+        sc_theta,
+        kin.theta_dot,
+        airfoil,
+        consts,
+        &mut dl,
+    );
+    if airfoil.noncirculatory {
+        noncirculatory_into(
+            kin,
+            flight,
+            (s, c),
+            sc_theta,
+            &vel,
+            airfoil,
+            consts,
+            &mut dl,
+        );
+    }
+
+    // Step 1: ∂D/∂z for D = T_DR W (only v, u̇, u, v̇, ẇ, v′, w′ enter).
+    let (vp, wp) = (kin.v_prime, kin.w_prime);
     let mut d_d = [[z; local::COUNT]; 3];
     for (i, row) in d_d.iter_mut().enumerate() {
         row[local::V] = t[i][0];
