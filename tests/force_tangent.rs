@@ -188,7 +188,7 @@ fn force_tangent_matches_dual_reference_dual64() {
     let (case, model) = paper_model();
     let n = model.labels.len();
     let lifted: ModalModel<Dual64> = ModalTangent::lift(&model, None);
-    let mut rng = Lcg(0xd0a1_64);
+    let mut rng = Lcg(0xd0a1_0064);
     let mut worst = 0.0f64;
     for mu in [0.3, 0.5] {
         for opt in [OPTIONS[0], OPTIONS[3], OPTIONS[4]] {
@@ -269,10 +269,10 @@ fn section_worst(
     };
     let r = section_loads(&kd, &fd, airfoil, consts).as_array();
     let mut worst = rel_diff(&t.loads.as_array(), &[r[0].re, r[1].re, r[2].re, r[3].re]);
-    for o in 0..4 {
-        let g = r[o].eps.unwrap_generic(Const::<11>, nalgebra::U1);
+    for (ro, to) in r.iter().zip(&t.grad) {
+        let g = ro.eps.unwrap_generic(Const::<11>, nalgebra::U1);
         let reference: Vec<f64> = (0..11).map(|k| g[k]).collect();
-        worst = worst.max(rel_diff(&t.grad[o], &reference));
+        worst = worst.max(rel_diff(to, &reference));
     }
     worst
 }
@@ -385,11 +385,11 @@ fn section_tangent_nested_dual_matches_reference() {
         let rv: Vec<Dual64> = r.iter().map(|v| v.re).collect();
         worst = worst.max(rel_diff(&values(&lv), &values(&rv)));
         worst = worst.max(rel_diff(&slopes(&lv), &slopes(&rv)));
-        for o in 0..4 {
-            let g = r[o].eps.unwrap_generic(Const::<11>, nalgebra::U1);
+        for (ro, to) in r.iter().zip(&t.grad) {
+            let g = ro.eps.unwrap_generic(Const::<11>, nalgebra::U1);
             let reference: Vec<Dual64> = (0..11).map(|k| g[k]).collect();
-            worst = worst.max(rel_diff(&values(&t.grad[o]), &values(&reference)));
-            worst = worst.max(rel_diff(&slopes(&t.grad[o]), &slopes(&reference)));
+            worst = worst.max(rel_diff(&values(to), &values(&reference)));
+            worst = worst.max(rel_diff(&slopes(to), &slopes(&reference)));
         }
     }
     assert!(worst <= TOL, "nested section tangent: {worst:e}");

@@ -128,7 +128,7 @@ pub struct RotorSystem<'a, T: Scalar = f64> {
     pub flight: &'a FlightCondition<T>,
     mass: DMatrix<T>,
     /// The output-row shapes of every point side by side: column 4k + o is row
-    /// [`OUT_ROWS`]\[o\] of point k's field matrix (n × 4·points), for the tangent product.
+    /// `OUT_ROWS[o]` of point k's field matrix (n × 4·points), for the tangent product.
     out_shapes: DMatrix<T>,
 }
 
@@ -343,16 +343,11 @@ impl<T: Scalar> RotorSystem<'_, T> {
             }
             // The weighted gradients over the field rows; the loads do not depend on w itself
             // (only on its slope and rate), so that column is left out.
-            let mut g_disp = [[T::zero(); 6]; 4];
-            let mut g_rate = [[T::zero(); 5]; 4];
-            for o in 0..4 {
-                for k in 0..6 {
-                    g_disp[o][k] = lt.grad[o][k] * pt.weight;
-                }
-                for k in 0..5 {
-                    g_rate[o][k] = lt.grad[o][local::U_DOT + k] * pt.weight;
-                }
-            }
+            let g_disp: [[T; 6]; 4] =
+                std::array::from_fn(|o| std::array::from_fn(|k| lt.grad[o][k] * pt.weight));
+            let g_rate: [[T; 5]; 4] = std::array::from_fn(|o| {
+                std::array::from_fn(|k| lt.grad[o][local::U_DOT + k] * pt.weight)
+            });
             let nrows = pt.shapes.nrows();
             for (j, col) in pt.shapes.as_slice().chunks_exact(nrows).enumerate() {
                 for o in 0..4 {
