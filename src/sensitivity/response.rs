@@ -69,6 +69,9 @@ pub struct TrimmedTangent {
     pub objective: f64,
 }
 
+/// (exact trim Jacobian S, response tangent dξ/dx, per-design-direction tangents).
+pub type DesignTangents = (DMatrix<f64>, DMatrix<f64>, Vec<TrimmedTangent>);
+
 /// The converged state and the factorized FET Jacobian, shared by all directions.
 pub struct TrimmedState<'a> {
     case: &'a Case,
@@ -233,7 +236,7 @@ impl<'a> TrimmedState<'a> {
     pub fn design_tangents(
         &self,
         tangents: &[ModalTangent],
-    ) -> Result<(DMatrix<f64>, DMatrix<f64>, Vec<TrimmedTangent>), AnalysisError> {
+    ) -> Result<DesignTangents, AnalysisError> {
         let (jx, dirs) = self.trim_directions()?;
         let mut response_tangent = DMatrix::zeros(self.xi.len(), TRIM_UNKNOWNS);
         for (i, (w, _)) in dirs.iter().enumerate() {

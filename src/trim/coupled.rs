@@ -81,6 +81,9 @@ fn finite_or<E>(r: Vec<f64>, n: usize, iteration: usize) -> Result<Vec<f64>, Tri
     Ok(r)
 }
 
+/// (B, S): the response tangent and the total trim Jacobian.
+type Tangents = (DMatrix<f64>, DMatrix<f64>);
+
 /// B = −J⁻¹ ∂R/∂x and S = ∂r/∂x + ∂r/∂ξ B at (ξ, x) by forward differences.
 fn tangents<P: CoupledProblem>(
     p: &P,
@@ -90,7 +93,7 @@ fn tangents<P: CoupledProblem>(
     h: f64,
     iteration: usize,
     evaluations: &mut usize,
-) -> Result<(DMatrix<f64>, DMatrix<f64>), TrimError<P::Error>> {
+) -> Result<Tangents, TrimError<P::Error>> {
     let n = x.len();
     let r0 = p.fet_residual(x, xi).map_err(TrimError::Analysis)?;
     let t0 = finite_or(
@@ -332,7 +335,7 @@ mod tests {
                 m - x[1] + 0.3 * x[0] - 0.2,
             ])
         }
-        fn singular(&self, _: usize) -> () {}
+        fn singular(&self, _: usize) {}
     }
 
     #[test]
