@@ -10,13 +10,13 @@
 //!   dense LU and by condensation of the element interiors.
 //! - `trimmed_response`: the whole cold-start coupled trim, for reference.
 //! - `hub_loads`: root loads by force summation at the 64 azimuth samples, p̈ = M̄⁻¹F, and the
-//!   fixed-frame harmonics.
+//!   fixed-frame harmonics (`analysis::hub_loads_of`, the trim residual's cost).
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use rotoropt::analysis::{flight_condition, modal_model_with_parts, trimmed_response};
+use rotoropt::analysis::{
+    flight_condition, hub_loads_of, modal_model_with_parts, trimmed_response,
+};
 use rotoropt::linalg::DenseLu;
-use rotoropt::loads::force_summation::root_loads;
-use rotoropt::loads::hub::hub_harmonics;
 use rotoropt::response::fet::{residual, PeriodicSystem};
 use rotoropt::response::fet_factor::FetFactor;
 use rotoropt::response::rotor::RotorSystem;
@@ -69,18 +69,7 @@ fn bench(c: &mut Criterion) {
         b.iter(|| trimmed_response(black_box(&case), &model).unwrap())
     });
     g.bench_function("hub_loads", |b| {
-        b.iter(|| {
-            let n = case.settings.azimuth_samples;
-            let loads: Vec<_> = (0..n)
-                .map(|j| {
-                    let psi = 2.0 * std::f64::consts::PI * j as f64 / n as f64;
-                    let (p, pd) = trimmed.response.state(psi);
-                    let pdd = trimmed.response.acceleration(&system, psi).unwrap();
-                    root_loads(&system, psi, &p, &pd, &pdd, case.blade.root_offset())
-                })
-                .collect();
-            hub_harmonics(black_box(&loads), case.n_blades).unwrap()
-        })
+        b.iter(|| hub_loads_of(&case, &system, black_box(&trimmed.response)).unwrap())
     });
     g.finish();
 }

@@ -11,7 +11,7 @@ use crate::aero::airfoil::AirfoilSettings;
 use crate::aero::inflow::{InflowField, InflowModel};
 use crate::aero::strip::AeroConstants;
 use crate::blade::{BladeError, BladeModel, Modes};
-use crate::loads::force_summation::root_loads;
+use crate::loads::force_summation::root_loads_with_aero;
 use crate::loads::hub::{hub_harmonics, HubError, HubHarmonics, RootLoads};
 use crate::loads::objective::objective;
 use crate::response::fet::{
@@ -336,25 +336,26 @@ fn check_pitch_range(model: &ModalModel, x: &[f64]) -> Result<(), AnalysisError>
 }
 
 /// Root loads by force summation at the azimuth samples (p̈ = M̄⁻¹F) and the hub harmonics.
-fn hub_loads_of(
+pub fn hub_loads_of(
     case: &Case,
     system: &RotorSystem<'_>,
     response: &FetSolution,
 ) -> Result<(Vec<RootLoads>, HubHarmonics), AnalysisError> {
     let n = case.settings.azimuth_samples;
     let mut loads = Vec::with_capacity(n);
+    // p̈ = M̄⁻¹F (§5.3) with M̄ factored once; the strip loads of F are reused by the summation.
+    let mass = system.mass_matrix().clone().lu();
     for j in 0..n {
         let psi = 2.0 * std::f64::consts::PI * j as f64 / n as f64;
         let (p, pd) = response.state(psi);
-        let pdd = response.acceleration(system, psi)?;
-        loads.push(root_loads(
-            system,
-            psi,
-            &p,
-            &pd,
-            &pdd,
-            case.blade.root_offset(),
-        ));
+        let (f, aero) = system.force_value_with_aero(psi, &p, &pd);
+        let pdd = mass
+            .solve(&f)
+            .filter(|a| a.iter().all(|v| v.is_finite()))
+            .ok_or(FetError::NonFinite { iteration: 0 })?;
+        let (force, moment) =
+            root_loads_with_aero(system, psi, &p, &pd, &pdd, &aero, case.blade.root_offset());
+        loads.push(RootLoads { force, moment });
     }
     let hub = hub_harmonics(&loads, case.n_blades)?;
     Ok((loads, hub))

@@ -45,17 +45,37 @@ pub fn root_loads_generic<T: Scalar>(
     pddot: &DVector<T>,
     root_offset: f64,
 ) -> ([T; 3], [T; 3]) {
+    let aero: Vec<[T; 4]> = system
+        .model
+        .points
+        .iter()
+        .map(|pt| system.aero_loads(pt, psi, &(&pt.shapes * p), &(&pt.shapes * pdot)))
+        .collect();
+    root_loads_with_aero(system, psi, p, pdot, pddot, &aero, root_offset)
+}
+
+/// [`root_loads_generic`] with the aerodynamic loads at the span points already evaluated at
+/// this state (e.g. by [`RotorSystem::force_value_with_aero`] for p̈): `aero[k]` belongs to
+/// `system.model.points[k]`.
+pub fn root_loads_with_aero<T: Scalar>(
+    system: &RotorSystem<'_, T>,
+    psi: f64,
+    p: &DVector<T>,
+    pdot: &DVector<T>,
+    pddot: &DVector<T>,
+    aero: &[[T; 4]],
+    root_offset: f64,
+) -> ([T; 3], [T; 3]) {
     let model = system.model;
     let flight = system.flight;
     let am = apparent_mass(&flight.airfoil, &flight.aero);
     let (tc, _, tc_ddot) = flight.control_pitch(psi);
     let mut force = [T::zero(); 3];
     let mut moment = [T::zero(); 3];
-    for pt in &model.points {
+    for (pt, a) in model.points.iter().zip(aero) {
         let y = &pt.shapes * p;
         let yd = &pt.shapes * pdot;
         let ydd = &pt.shapes * pddot;
-        let a = system.aero_loads(pt, psi, &y, &yd);
         let (u, v, w, phi) = (y[row::U], y[row::V], y[row::W], y[row::PHI]);
         let (ud, vd) = (yd[row::U], yd[row::V]);
         let (udd, vdd, wdd, phidd) = (ydd[row::U], ydd[row::V], ydd[row::W], ydd[row::PHI]);

@@ -256,12 +256,40 @@ impl<'a, T: Scalar> RotorSystem<'a, T> {
 
     /// F(ψ, p, ṗ) alone (no tangents), e.g. for p̈ = M̄⁻¹F.
     pub fn force_value(&self, psi: f64, p: &DVector<T>, pdot: &DVector<T>) -> DVector<T> {
+        self.force_value_into(psi, p, pdot, None)
+    }
+
+    /// F(ψ, p, ṗ) and the aerodynamic loads at every span point ([`Self::aero_loads`], in the
+    /// order of the model's points), for force summation at the same state without evaluating
+    /// the strip loads twice.
+    pub fn force_value_with_aero(
+        &self,
+        psi: f64,
+        p: &DVector<T>,
+        pdot: &DVector<T>,
+    ) -> (DVector<T>, Vec<[T; 4]>) {
+        let mut aero = Vec::with_capacity(self.model.points.len());
+        let f = self.force_value_into(psi, p, pdot, Some(&mut aero));
+        (f, aero)
+    }
+
+    fn force_value_into(
+        &self,
+        psi: f64,
+        p: &DVector<T>,
+        pdot: &DVector<T>,
+        mut aero_out: Option<&mut Vec<[T; 4]>>,
+    ) -> DVector<T> {
         let (tc, _, _) = self.flight.control_pitch(psi);
         let mut f = -(self.model.stiffness.value(tc) * p) - &self.model.coriolis * pdot;
         for pt in &self.model.points {
             let y = &pt.shapes * p;
             let ydot = &pt.shapes * pdot;
-            let loads = Self::distributed(pt, tc, self.aero_loads(pt, psi, &y, &ydot));
+            let aero = self.aero_loads(pt, psi, &y, &ydot);
+            if let Some(out) = aero_out.as_deref_mut() {
+                out.push(aero);
+            }
+            let loads = Self::distributed(pt, tc, aero);
             for (o, &r_out) in OUT_ROWS.iter().enumerate() {
                 let s_out = pt.shapes.row(r_out);
                 for i in 0..f.len() {
