@@ -23,6 +23,7 @@ use crate::response::rotor::{FlightCondition, ModalModel, RotorSystem, SpanPoint
 use crate::trim::coupled::{CoupledProblem, CoupledStart};
 use crate::trim::{self, TrimError, TrimMethod, TrimSettings, TrimVariables, Vehicle};
 use nalgebra::{DMatrix, DVector};
+use num_dual::Dual64;
 use serde::{Deserialize, Serialize};
 use std::cell::RefCell;
 use std::sync::Arc;
@@ -374,6 +375,32 @@ fn trim_residual_of(case: &Case, x: &[f64], hub: &HubHarmonics) -> Vec<f64> {
     r
 }
 
+/// ∂R/∂x: the FET residual's derivative with respect to the trim unknowns at (ξ, x), by the
+/// weak form Σ_e ∫ Hᵀ ∂F/∂x dψ of [`RotorSystem::force_trim_tangent`] (rows node-major as ξ).
+pub fn fet_control_derivative(
+    case: &Case,
+    model: &ModalModel,
+    x: &[f64],
+    xi: &DVector<f64>,
+) -> Result<DMatrix<f64>, AnalysisError> {
+    check_pitch_range(model, x)?;
+    let flight = flight_condition(case, x);
+    let system = RotorSystem::new(model, &flight);
+    let along = |k: usize| {
+        let xd: Vec<Dual64> = x
+            .iter()
+            .enumerate()
+            .map(|(i, v)| Dual64::new(*v, if i == k { 1.0 } else { 0.0 }))
+            .collect();
+        flight_condition(case, &xd).inflow
+    };
+    let (inflow_alpha, inflow_lambda) = (along(3), along(5));
+    let template = FetSolution::from_nodal(&case.settings.fet, model.labels.len(), xi);
+    Ok(template.residual_derivative(6, |psi, p, pd| {
+        system.force_trim_tangent(psi, p, pd, [&inflow_alpha, &inflow_lambda])
+    })?)
+}
+
 /// The coupled response–trim problem of the paper's analysis ([`crate::trim::coupled`]).
 struct CoupledRotor<'a> {
     case: &'a Case,
@@ -410,6 +437,13 @@ impl CoupledProblem for CoupledRotor<'_> {
         )
         .ok_or(FetError::SingularJacobian { iteration: 0 })?;
         Ok((r, f))
+    }
+    fn fet_control_derivative(
+        &self,
+        x: &[f64],
+        xi: &DVector<f64>,
+    ) -> Option<Result<DMatrix<f64>, AnalysisError>> {
+        Some(fet_control_derivative(self.case, self.model, x, xi))
     }
     fn trim_residual(&self, x: &[f64], xi: &DVector<f64>) -> Result<Vec<f64>, AnalysisError> {
         check_pitch_range(self.model, x)?;

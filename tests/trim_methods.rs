@@ -58,3 +58,44 @@ fn unknown_trim_method_is_rejected_with_its_path() {
         "{text}"
     );
 }
+
+/// ∂R/∂x in closed form (analysis::fet_control_derivative: the controls enter the strip loads
+/// like the elastic twist, the inflow like ẇ, θ̈_c and ∂λ/∂ψ through the apparent-mass loads)
+/// against central differences of the FET residual (step 1e-6, truncation ≈ 1e-12) at the
+/// trimmed state of the paper's case: per column, max |exact − FD| ≤ 1e-6 × the column max.
+#[test]
+fn closed_form_control_derivative_matches_central_differences() {
+    use rotoropt::analysis::{fet_control_derivative, flight_condition, modal_model_with_parts};
+    use rotoropt::response::fet::residual;
+    use rotoropt::response::rotor::RotorSystem;
+    let mut doc: Value =
+        serde_json::from_str(include_str!("../examples/analysis_paper.json")).unwrap();
+    doc["discretization"]["time_elements"] = json!(6);
+    let (_, case, _) = rotoropt::spec::analysis::case_from_job(&doc).unwrap();
+    let (model, _, _) = modal_model_with_parts(&case.blade, &case.settings).unwrap();
+    let trimmed = rotoropt::analysis::trimmed_response(&case, &model).unwrap();
+    let x = trimmed.trim_unknowns();
+    let xi = trimmed.response.xi();
+    let exact = fet_control_derivative(&case, &model, &x, &xi).unwrap();
+    let r_at = |x: &[f64]| {
+        let flight = flight_condition(&case, x);
+        let system = RotorSystem::new(&model, &flight);
+        residual(&system, &case.settings.fet, &xi, false).unwrap().0
+    };
+    let h = 1e-6;
+    for k in 0..6 {
+        let (mut xp, mut xm) = (x.clone(), x.clone());
+        xp[k] += h;
+        xm[k] -= h;
+        let fd = (r_at(&xp) - r_at(&xm)) / (2.0 * h);
+        let col = exact.column(k);
+        let scale = fd.amax().max(col.amax());
+        if k == 4 {
+            // φ_s enters only the vehicle equilibrium, not the blade's forcing.
+            assert!(scale < 1e-12, "φ_s column {scale}");
+            continue;
+        }
+        let err = (&fd - col).amax();
+        assert!(err <= 1e-6 * scale, "x_{k}: error {err:e}, scale {scale:e}");
+    }
+}

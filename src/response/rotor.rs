@@ -301,6 +301,107 @@ impl<'a, T: Scalar> RotorSystem<'a, T> {
     }
 }
 
+impl RotorSystem<'_> {
+    /// ∂F/∂x for the trim unknowns x = (θ₀, θ_1c, θ_1s, α_s, φ_s, λ) at (ψ, p, ṗ): n × 6, from
+    /// the same hand-chained section tangents as [`Self::force_generic`]. The controls enter
+    /// the strip loads exactly like the elastic twist (θ = φ + θ_c + θ_b, θ̇ = φ̇ + θ̇_c), the
+    /// local inflow exactly like ẇ (W_z = −(λ + ẇ)), and θ̈_c and ∂λ/∂ψ linearly through the
+    /// noncirculatory lift and moment (§4.3); K̄(θ_c) and the propeller moment add their own
+    /// θ_c-derivatives. `inflow` are the inflow field's tangents along α_s and λ (the
+    /// ε parts of [`InflowField::from_total`] in dual numbers). dK̄/dθ is a central difference of
+    /// the Chebyshev interpolant (step 1e-6 rad, error ≈ 1e-11 relative): this tangent drives the
+    /// coupled trim iteration, whose solution does not depend on it (§7.3).
+    pub fn force_trim_tangent(
+        &self,
+        psi: f64,
+        p: &DVector<f64>,
+        pdot: &DVector<f64>,
+        inflow: [&InflowField<num_dual::Dual64>; 2],
+    ) -> DMatrix<f64> {
+        let n = self.model.labels.len();
+        let control = self.flight.control_pitch(psi);
+        let (tc, _, _) = control;
+        let tc_f = tc;
+        let (s, c) = psi.sin_cos();
+        // ∂(θ_c, θ̇_c, θ̈_c)/∂(θ₀, θ_1c, θ_1s).
+        let d_theta = [[1.0, c, s], [0.0, -s, c], [0.0, -c, -s]];
+        let h = 1e-6;
+        let dk = (self.model.stiffness.value(tc_f + h) - self.model.stiffness.value(tc_f - h))
+            / (2.0 * h);
+        let dk_p = dk * p;
+        let mut out = DMatrix::<f64>::zeros(n, 6);
+        for k in 0..3 {
+            for i in 0..n {
+                out[(i, k)] -= dk_p[i] * d_theta[0][k];
+            }
+        }
+        let cbar = self.flight.aero.chord_over_radius;
+        let a = self.flight.airfoil.cl_alpha;
+        let gamma = self.flight.aero.lock_number;
+        let k_l = std::f64::consts::PI * gamma * cbar / (12.0 * a);
+        let k_m = std::f64::consts::PI * gamma * cbar * cbar / (24.0 * a);
+        let nc = self.flight.airfoil.noncirculatory;
+        let mut y = DVector::<f64>::zeros(row::COUNT);
+        let mut ydot = DVector::<f64>::zeros(row::COUNT);
+        for pt in &self.model.points {
+            pt.shapes.mul_to(p, &mut y);
+            pt.shapes.mul_to(pdot, &mut ydot);
+            let kin = self.kinematics_as(pt, control, &y, &ydot, |v, _| v, |v| v);
+            let lt = section_loads_tangent(
+                &kin,
+                &self.flight_state_as(pt.x, psi, |v| v),
+                &self.flight.airfoil,
+                &self.flight.aero,
+            );
+            let g = |o: usize, k: usize| lt.grad[o][k];
+            // Per unit θ̈_c and per unit ∂λ/∂ψ: the noncirculatory loads in frame D, rotated to R
+            // by T_DRᵀ (the columns of T_DR).
+            let theta = kin.theta;
+            let (st, ct) = theta.sin_cos();
+            let t = crate::aero::strip::t_dr(kin.v_prime, kin.w_prime);
+            let to_r = |fy: f64, fz: f64| -> [f64; 3] {
+                std::array::from_fn(|j| t[1][j] * fy + t[2][j] * fz)
+            };
+            let (d_thdd, d_updot) = if nc {
+                let l_th = k_l * 0.25 * cbar;
+                let r_th = to_r(-l_th * st, l_th * ct);
+                let r_up = to_r(k_l * st, -k_l * ct);
+                (
+                    [r_th[0], r_th[1], r_th[2], -k_m * 3.0 / 16.0 * cbar],
+                    [r_up[0], r_up[1], r_up[2], 0.5 * k_m],
+                )
+            } else {
+                ([0.0; 4], [0.0; 4])
+            };
+            let prop = -(2.0 * (tc_f + pt.builtin_pitch)).cos() * pt.mass * pt.km_diff;
+            // ∂λ(x̄, ψ)/∂(α_s, λ) and ∂(∂λ/∂ψ)/∂(α_s, λ).
+            let dl = inflow.map(|f| f.lambda_at(pt.x, psi).eps);
+            let dlp = inflow.map(|f| f.dlambda_dpsi(pt.x, psi).eps);
+            let weight = pt.weight;
+            for (o, &r_out) in OUT_ROWS.iter().enumerate() {
+                let per = [g(o, local::THETA), g(o, local::THETA_DOT), d_thdd[o]];
+                let mut col = [0.0; 6];
+                for (k, ck) in col.iter_mut().enumerate().take(3) {
+                    *ck = per[0] * d_theta[0][k] + per[1] * d_theta[1][k] + per[2] * d_theta[2][k];
+                    if o == 3 {
+                        *ck += prop * d_theta[0][k];
+                    }
+                }
+                for (m, k) in [(0, 3), (1, 5)] {
+                    col[k] = g(o, local::W_DOT) * dl[m] + d_updot[o] * dlp[m];
+                }
+                for i in 0..n {
+                    let si = pt.shapes[(r_out, i)];
+                    for (k, ck) in col.iter().enumerate() {
+                        out[(i, k)] += si * ck * weight;
+                    }
+                }
+            }
+        }
+        out
+    }
+}
+
 impl PeriodicSystem for RotorSystem<'_> {
     fn dim(&self) -> usize {
         self.model.labels.len()

@@ -3,8 +3,9 @@
 //!
 //! Unknowns: the FET nodal vector ξ (4N_t·n) and the trim unknowns x (θ₀, θ_1c, θ_1s, α_s, φ_s, λ);
 //! equations: the FET residual R(ξ, x) = 0 and the trim residual r(ξ, x) = 0. With the FET
-//! Jacobian J = ∂R/∂ξ factorized once, the response tangent B = dξ/dx|_R=0 = −J⁻¹ ∂R/∂x and the
-//! total trim Jacobian S = ∂r/∂x + ∂r/∂ξ B (both by forward differences, h = `perturbation_deg`),
+//! Jacobian J = ∂R/∂ξ factorized once, the response tangent B = dξ/dx|_R=0 = −J⁻¹ ∂R/∂x (∂R/∂x
+//! in closed form from the rotor's section tangents) and the total trim Jacobian
+//! S = ∂r/∂x + ∂r/∂ξ B (forward differences along (B_k, e_k), h = `perturbation_deg`),
 //! one iteration is a block Gauss–Seidel sweep:
 //!
 //! ```text
@@ -36,6 +37,15 @@ pub trait CoupledProblem {
         x: &[f64],
         xi: &DVector<f64>,
     ) -> Result<(DVector<f64>, FetFactor), Self::Error>;
+    /// ∂R/∂x (rows as ξ, one column per trim unknown) if the problem has it in closed form;
+    /// `None` lets the iteration take forward differences of R.
+    fn fet_control_derivative(
+        &self,
+        _x: &[f64],
+        _xi: &DVector<f64>,
+    ) -> Option<Result<DMatrix<f64>, Self::Error>> {
+        None
+    }
     /// r(ξ, x): the equilibrium and inflow residuals.
     fn trim_residual(&self, x: &[f64], xi: &DVector<f64>) -> Result<Vec<f64>, Self::Error>;
     /// The error for a singular FET Jacobian at a sweep.
@@ -84,7 +94,8 @@ fn finite_or<E>(r: Vec<f64>, n: usize, iteration: usize) -> Result<Vec<f64>, Tri
 /// (B, S): the response tangent and the total trim Jacobian.
 type Tangents = (DMatrix<f64>, DMatrix<f64>);
 
-/// B = −J⁻¹ ∂R/∂x and S = ∂r/∂x + ∂r/∂ξ B at (ξ, x) by forward differences.
+/// B = −J⁻¹ ∂R/∂x (∂R/∂x from the problem when it has it, else forward differences) and
+/// S = ∂r/∂x + ∂r/∂ξ B by forward differences along (B_k, e_k), at (ξ, x).
 fn tangents<P: CoupledProblem>(
     p: &P,
     factor: &FetFactor,
@@ -95,7 +106,14 @@ fn tangents<P: CoupledProblem>(
     evaluations: &mut usize,
 ) -> Result<Tangents, TrimError<P::Error>> {
     let n = x.len();
-    let r0 = p.fet_residual(x, xi).map_err(TrimError::Analysis)?;
+    let dr_dx = match p.fet_control_derivative(x, xi) {
+        Some(d) => Some(d.map_err(TrimError::Analysis)?),
+        None => None,
+    };
+    let r0 = match dr_dx {
+        Some(_) => DVector::zeros(0),
+        None => p.fet_residual(x, xi).map_err(TrimError::Analysis)?,
+    };
     let t0 = finite_or(
         p.trim_residual(x, xi).map_err(TrimError::Analysis)?,
         n,
@@ -107,9 +125,12 @@ fn tangents<P: CoupledProblem>(
     for k in 0..n {
         let mut xk = x.to_vec();
         xk[k] += h;
-        let rk = p.fet_residual(&xk, xi).map_err(TrimError::Analysis)?;
+        let dr = match &dr_dx {
+            Some(d) => d.column(k).into_owned(),
+            None => (p.fet_residual(&xk, xi).map_err(TrimError::Analysis)? - &r0) / h,
+        };
         let bk = factor
-            .solve(&((r0.clone() - rk) / h))
+            .solve(&(-dr))
             .ok_or_else(|| TrimError::Analysis(p.singular(iteration)))?;
         let xi_k = xi + &bk * h;
         let tk = finite_or(
