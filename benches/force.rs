@@ -3,8 +3,13 @@
 //! dual reference (`force_tangent_dual_reference`), and F alone (`force_value`), at the converged
 //! trim of the paper's case (examples/optimization_uncoupled.json at (15°, 30°, 15°), μ = 0.3,
 //! 8 modes, 20 span points, ψ = 1.1), the same state as benches/response_parts.rs.
+//!
+//! `pitch_value_f64` / `pitch_value_dual`: the pitch interpolant K̄(θ_c) alone at the control
+//! pitch of ψ = 1.1 (8 × 8, 17 nodes), in f64 and in Dual64 (nodal values and θ with tangents);
+//! `pitch_value_node_f64`: the same exactly on a node (the snapping branch).
 
 use criterion::{criterion_group, criterion_main, Criterion};
+use num_dual::Dual64;
 use rotoropt::analysis::{flight_condition, modal_model_with_parts, trimmed_response};
 use rotoropt::response::rotor::RotorSystem;
 use rotoropt::spec::analysis::case_from_job;
@@ -40,6 +45,26 @@ fn bench(c: &mut Criterion) {
     });
     g.bench_function("force_tangent_dual_reference", |b| {
         b.iter(|| system.force_generic_dual_reference(black_box(psi), &p, &pd))
+    });
+
+    let (tc, _, _) = flight.control_pitch(psi);
+    let slopes: Vec<_> = model
+        .stiffness
+        .node_values()
+        .iter()
+        .map(|v| v.map(|x| 0.1 * x))
+        .collect();
+    let dual = model.stiffness.lift::<Dual64>(Some(&slopes));
+    let tc_dual = Dual64::new(tc, 0.3);
+    let node = model.stiffness.nodes()[5];
+    g.bench_function("pitch_value_f64", |b| {
+        b.iter(|| model.stiffness.value(black_box(tc)))
+    });
+    g.bench_function("pitch_value_node_f64", |b| {
+        b.iter(|| model.stiffness.value(black_box(node)))
+    });
+    g.bench_function("pitch_value_dual", |b| {
+        b.iter(|| dual.value(black_box(tc_dual)))
     });
     g.finish();
 }
