@@ -25,6 +25,18 @@ pub struct PitchInterpolant<T: Scalar = f64> {
     nodes: Vec<f64>,
     weights: Vec<f64>,
     values: Vec<DMatrix<T>>,
+    /// The nodal values stacked column by column: node j's matrix (column-major) occupies
+    /// `stacked[j·len..(j+1)·len]`, `len` = rows × columns, so that Σ_j c_j f_j is one
+    /// contiguous matrix–vector product.
+    stacked: Vec<T>,
+}
+
+/// The nodal matrices flattened (column-major) one after another.
+fn stack<T: Scalar>(values: &[DMatrix<T>]) -> Vec<T> {
+    values
+        .iter()
+        .flat_map(|v| v.as_slice().iter().copied())
+        .collect()
 }
 
 /// Default pitch range of the interpolant, radians: wide enough for any trimmed control pitch
@@ -65,6 +77,7 @@ impl PitchInterpolant {
             hi,
             nodes,
             weights,
+            stacked: stack(&values),
             values,
         })
     }
@@ -82,17 +95,19 @@ impl PitchInterpolant {
     /// The same interpolant with nodal values `value + ε·slope` (`slopes` one per node, or
     /// `None` for a zero tangent).
     pub fn lift<T: Scalar>(&self, slopes: Option<&[DMatrix<f64>]>) -> PitchInterpolant<T> {
+        let values: Vec<DMatrix<T>> = self
+            .values
+            .iter()
+            .enumerate()
+            .map(|(j, v)| lift_matrix(v, slopes.map(|s| &s[j])))
+            .collect();
         PitchInterpolant {
             lo: self.lo,
             hi: self.hi,
             nodes: self.nodes.clone(),
             weights: self.weights.clone(),
-            values: self
-                .values
-                .iter()
-                .enumerate()
-                .map(|(j, v)| lift_matrix(v, slopes.map(|s| &s[j])))
-                .collect(),
+            stacked: stack(&values),
+            values,
         }
     }
 
@@ -151,7 +166,59 @@ impl<T: Scalar> PitchInterpolant<T> {
     /// K̄(θ) alone, in the generic scalar (θ may carry a tangent too): the barycentric formula
     /// p(θ) = Σ a_j f_j / Σ a_j, a_j = w_j/(θ − θ_j); on a node (within 1e-9 of the range) the
     /// first-order expansion f_k + (θ − θ_k)·(D f)_k with the differentiation-matrix row.
+    ///
+    /// The nodal coefficients are formed once, then Σ_j c_j f_j is accumulated over the stacked
+    /// nodal values (one pass per node over a contiguous slice, into the output's own storage),
+    /// in the same order and with the same operations as the term-by-term sum, so the result
+    /// agrees with it to the last bit up to the compiler's vectorization (tested against
+    /// `value_reference` to 1e-14).
     pub fn value(&self, theta: T) -> DMatrix<T> {
+        let (r, c) = self.values[0].shape();
+        let len = r * c;
+        if len == 0 {
+            return DMatrix::zeros(r, c);
+        }
+        let snap = 1e-9 * (self.hi - self.lo);
+        let t = theta.value();
+        if let Some(k) = self.nodes.iter().position(|&n| (n - t).abs() <= snap) {
+            // (D f)_k = Σ_{j≠k} d_kj f_j + d_kk f_k, d_kk = −Σ_{j≠k} d_kj.
+            let mut d = vec![T::zero(); len];
+            let mut diag = 0.0;
+            let wk = self.weights[k];
+            let tk = self.nodes[k];
+            for (j, col) in self.stacked.chunks_exact(len).enumerate() {
+                if j != k {
+                    let dkj = (self.weights[j] / wk) / (tk - self.nodes[j]);
+                    for (dst, &v) in d.iter_mut().zip(col) {
+                        *dst += v * dkj;
+                    }
+                    diag -= dkj;
+                }
+            }
+            let offset = theta - tk;
+            let fk = &self.stacked[k * len..(k + 1) * len];
+            for (dst, &v) in d.iter_mut().zip(fk) {
+                *dst = v + (*dst + v * diag) * offset;
+            }
+            return DMatrix::from_vec(r, c, d);
+        }
+        let mut num = vec![T::zero(); len];
+        let mut den = T::zero();
+        for (j, col) in self.stacked.chunks_exact(len).enumerate() {
+            let a = (theta - self.nodes[j]).recip() * self.weights[j];
+            for (dst, &v) in num.iter_mut().zip(col) {
+                *dst += v * a;
+            }
+            den += a;
+        }
+        let inv = den.recip();
+        num.iter_mut().for_each(|v| *v *= inv);
+        DMatrix::from_vec(r, c, num)
+    }
+
+    /// The term-by-term implementation [`Self::value`] replaced (kept as its test reference).
+    #[cfg(test)]
+    fn value_reference(&self, theta: T) -> DMatrix<T> {
         let (r, c) = self.values[0].shape();
         let snap = 1e-9 * (self.hi - self.lo);
         let t = theta.value();
@@ -187,6 +254,8 @@ impl<T: Scalar> PitchInterpolant<T> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::scalar::split_matrix;
+    use num_dual::Dual64;
 
     /// A matrix with the trigonometric pitch dependence of a rotated bending pair plus a
     /// rational (condensation-like) term: the interpolant reproduces it and its derivative
@@ -224,5 +293,71 @@ mod tests {
             assert!((d - df(t)).abs().max() < 1e-8, "derivative at {t}");
         }
         assert!(p.covers(0.1) && !p.covers(1.0));
+    }
+
+    /// An 8 × 8 nodal function with entries of mixed size and sign (trigonometric plus
+    /// rational pitch dependence, as for K̄), its slope for the Dual64 lift, and the θ values
+    /// of the comparison: a uniform sweep, every node, points inside the snapping band (±0.5
+    /// of the 1e-9·range width) and just outside it (±2, ±10 widths, where the barycentric
+    /// weights are largest), ±1e-6 off each node and slightly outside the range.
+    fn comparison_case() -> (PitchInterpolant, Vec<DMatrix<f64>>, Vec<f64>) {
+        let f = |t: f64, scale: f64| -> DMatrix<f64> {
+            DMatrix::from_fn(8, 8, |i, j| {
+                let (a, b) = ((i + 1) as f64, (j + 1) as f64);
+                let sym = (a * b).sqrt();
+                scale
+                    * (10f64.powi(i.min(j) as i32 - 3) * (sym * t + 0.3 * a).cos()
+                        + 1.0 / (2.0 + (b * t).sin()) * if (i + j) % 2 == 0 { 1.0 } else { -1.0 })
+            })
+        };
+        let (lo, hi) = DEFAULT_PITCH_RANGE;
+        let p = PitchInterpolant::build(lo, hi, DEFAULT_NODES, |t| Ok::<_, ()>(f(t, 1.0))).unwrap();
+        let slopes: Vec<_> = p.nodes().iter().map(|&t| f(t + 0.7, -0.4)).collect();
+        let snap = 1e-9 * (hi - lo);
+        let mut thetas: Vec<f64> = (0..=400)
+            .map(|k| lo + (hi - lo) * k as f64 / 400.0)
+            .collect();
+        for &t in p.nodes() {
+            for d in [0.0, 0.5, -0.5, 1.0, 2.0, -2.0, 10.0, -10.0] {
+                thetas.push(t + d * snap);
+            }
+            thetas.push(t + 1e-6);
+            thetas.push(t - 1e-6);
+        }
+        thetas.extend([lo - 0.01, hi + 0.01, 0.0, 0.1234567]);
+        (p, slopes, thetas)
+    }
+
+    /// `value` (stacked accumulation) against `value_reference` (the former term-by-term
+    /// implementation, kept under `#[cfg(test)]`) at every θ of [`comparison_case`]: the
+    /// largest entry difference must be ≤ 1e-14 relative to the largest entry of the reference
+    /// matrix, in f64 and in Dual64 (value part and ε part separately, with tangents on the
+    /// nodal values and on θ), on and off the snapping branch.
+    #[test]
+    fn value_matches_reference() {
+        let (p, slopes, thetas) = comparison_case();
+        let pd = p.lift::<Dual64>(Some(&slopes));
+        let tol = 1e-14;
+        let rel = |new: &DMatrix<f64>, old: &DMatrix<f64>| (new - old).amax() / old.amax();
+        let (mut worst_f64, mut worst_re, mut worst_eps) = (0.0f64, 0.0f64, 0.0f64);
+        for &t in &thetas {
+            let e = rel(&p.value(t), &p.value_reference(t));
+            assert!(e <= tol, "f64 at θ = {t}: {e:e}");
+            worst_f64 = worst_f64.max(e);
+            for slope in [0.0, 0.3] {
+                let td = Dual64::new(t, slope);
+                let (nv, ne) = split_matrix(&pd.value(td));
+                let (ov, oe) = split_matrix(&pd.value_reference(td));
+                let (er, ee) = (rel(&nv, &ov), rel(&ne, &oe));
+                assert!(er <= tol && ee <= tol, "Dual64 at θ = {t}: {er:e}, {ee:e}");
+                worst_re = worst_re.max(er);
+                worst_eps = worst_eps.max(ee);
+            }
+        }
+        println!(
+            "{} θ values; max relative difference f64 {worst_f64:e}, Dual64 value {worst_re:e}, \
+             Dual64 ε {worst_eps:e}",
+            thetas.len()
+        );
     }
 }
