@@ -223,6 +223,19 @@ impl<T: Scalar> InflowField<T> {
         let (s, c) = psi.sin_cos();
         (ky * c - kx * s) * amp * x
     }
+
+    /// λ(x, ψ) and ∂λ/∂ψ together from a precomputed `(sinψ, cosψ)` (`psi.sin_cos()`), so a
+    /// caller evaluating many span points at one azimuth computes it once. Same operations as
+    /// [`Self::lambda_at`] and [`Self::dlambda_dpsi`], so the results are identical.
+    pub fn lambda_and_rate(&self, x: f64, sin_cos: (f64, f64)) -> (T, T) {
+        let (amp, base) = self.split();
+        let (kx, ky) = self.gradients();
+        let (s, c) = sin_cos;
+        (
+            (kx * (x * c) + ky * (x * s) + 1.0) * amp + base,
+            (ky * c - kx * s) * amp * x,
+        )
+    }
 }
 
 #[cfg(test)]
@@ -234,6 +247,42 @@ mod tests {
         // Closed form λ_h = √(C_T/2) (PHYSICS.md T4.4): 0.05916 at C_T = 0.007.
         let g = glauert_inflow(0.0, 0.0, 0.007).unwrap();
         assert!((g.lambda - (0.0035f64).sqrt()).abs() < 1e-13);
+    }
+
+    /// `lambda_and_rate` with `psi.sin_cos()` against `lambda_at` and `dlambda_dpsi`
+    /// (reference): bitwise equal for all three models, f64 and Dual64, over x and ψ.
+    #[test]
+    fn lambda_and_rate_matches_separate_calls() {
+        use num_dual::Dual64;
+        let models = [
+            InflowModel::Uniform,
+            InflowModel::Drees { induced_only: true },
+            InflowModel::Drees {
+                induced_only: false,
+            },
+        ];
+        for model in models {
+            let f = InflowField::solve(model, 0.3, 0.05, 0.007).unwrap();
+            let fd = InflowField::<Dual64>::from_total(
+                model,
+                0.3,
+                Dual64::new(0.05, 0.2),
+                Dual64::new(0.04, -0.1),
+            );
+            for k in 0..=40 {
+                let psi = -1.0 + 0.37 * k as f64;
+                for x in [0.0, 0.2, 0.55, 1.0] {
+                    let sc = psi.sin_cos();
+                    let (l, r) = f.lambda_and_rate(x, sc);
+                    assert_eq!(l.to_bits(), f.lambda_at(x, psi).to_bits());
+                    assert_eq!(r.to_bits(), f.dlambda_dpsi(x, psi).to_bits());
+                    let bits = |d: Dual64| (d.re.to_bits(), d.eps.to_bits());
+                    let (l, r) = fd.lambda_and_rate(x, sc);
+                    assert_eq!(bits(l), bits(fd.lambda_at(x, psi)));
+                    assert_eq!(bits(r), bits(fd.dlambda_dpsi(x, psi)));
+                }
+            }
+        }
     }
 
     #[test]

@@ -213,10 +213,11 @@ impl<'a, T: Scalar> RotorSystem<'a, T> {
         psi: f64,
         lift: impl Fn(T) -> U,
     ) -> FlightState<U> {
+        let (lambda, dlambda_dpsi) = self.flight.inflow.lambda_and_rate(x, psi.sin_cos());
         FlightState {
             mu: U::from(self.flight.advance_ratio),
-            lambda: lift(self.flight.inflow.lambda_at(x, psi)),
-            dlambda_dpsi: lift(self.flight.inflow.dlambda_dpsi(x, psi)),
+            lambda: lift(lambda),
+            dlambda_dpsi: lift(dlambda_dpsi),
             psi: U::from(psi),
         }
     }
