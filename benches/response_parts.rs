@@ -58,7 +58,8 @@ fn bench(c: &mut Criterion) {
     g.bench_function("fet_assembly", |b| {
         b.iter(|| residual(&system, &case.settings.fet, black_box(&xi), true).unwrap())
     });
-    let jac = trimmed.response.jacobian().clone();
+    // The coupled trim keeps only a factorization of a nearby state: assemble J at the solution.
+    let (_, jac) = residual(&system, &case.settings.fet, &xi, true).unwrap();
     g.bench_function("fet_factor", |b| {
         b.iter(|| DenseLu::new(black_box(&jac)).unwrap())
     });
