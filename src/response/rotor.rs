@@ -112,6 +112,8 @@ impl<T: Scalar> FlightCondition<T> {
 const DISP_ROWS: [usize; 6] = [row::U, row::V, row::V_X, row::W, row::W_X, row::PHI];
 const RATE_ROWS: [usize; 5] = [row::U, row::V, row::W, row::W_X, row::PHI];
 const OUT_ROWS: [usize; 4] = [row::U, row::V, row::W, row::PHI];
+/// The displacement inputs (indices into [`DISP_ROWS`]) the strip loads depend on: all but w.
+const DISP_INPUTS: [usize; 5] = [0, 1, 2, 4, 5];
 
 /// Basis sizes up to this use the stack-allocated rank-4 tangent update in the force.
 const MAX_LOCAL_MODES: usize = 16;
@@ -471,29 +473,31 @@ impl<T: Scalar> RotorSystem<'_, T> {
                     f[i] += s_out[i] * loads[o] * pt.weight;
                 }
             }
-            // The weighted gradients over the field rows; the loads do not depend on w itself
-            // (only on its slope and rate), so that column is left out.
-            let g_disp: [[T; 6]; 4] =
-                std::array::from_fn(|o| std::array::from_fn(|k| lt.grad[o][k] * pt.weight));
-            let g_rate: [[T; 5]; 4] = std::array::from_fn(|o| {
-                std::array::from_fn(|k| lt.grad[o][local::U_DOT + k] * pt.weight)
+            // The weighted gradients over the field rows, input-major so that the four outputs
+            // of one input form a contiguous (vectorizable) block; the loads do not depend on w
+            // itself (only on its slope and rate), so that input is left out.
+            let g_disp: [[T; 4]; 5] = std::array::from_fn(|k| {
+                let k = DISP_INPUTS[k];
+                std::array::from_fn(|o| lt.grad[o][k] * pt.weight)
+            });
+            let g_rate: [[T; 4]; 5] = std::array::from_fn(|k| {
+                std::array::from_fn(|o| lt.grad[o][local::U_DOT + k] * pt.weight)
             });
             let nrows = pt.shapes.nrows();
             for (j, col) in pt.shapes.as_slice().chunks_exact(nrows).enumerate() {
-                for o in 0..4 {
-                    let mut ad = T::zero();
-                    for (k, &r_in) in DISP_ROWS.iter().enumerate() {
-                        if k != local::W {
-                            ad += g_disp[o][k] * col[r_in];
-                        }
+                let mut ad = [T::zero(); 4];
+                let mut ar = [T::zero(); 4];
+                for k in 0..5 {
+                    let xd = col[DISP_ROWS[DISP_INPUTS[k]]];
+                    let xr = col[RATE_ROWS[k]];
+                    for o in 0..4 {
+                        ad[o] += g_disp[k][o] * xd;
+                        ar[o] += g_rate[k][o] * xr;
                     }
-                    let mut ar = T::zero();
-                    for (k, &r_in) in RATE_ROWS.iter().enumerate() {
-                        ar += g_rate[o][k] * col[r_in];
-                    }
-                    a_disp[(4 * ip + o, j)] = ad;
-                    a_rate[(4 * ip + o, j)] = ar;
                 }
+                let base = j * rows + 4 * ip;
+                a_disp.as_mut_slice()[base..base + 4].copy_from_slice(&ad);
+                a_rate.as_mut_slice()[base..base + 4].copy_from_slice(&ar);
             }
         }
         // Σ_points w S_outᵀ G S_in as one product (BLAS-like kernels for f64).
