@@ -28,6 +28,10 @@ pub trait Scalar:
     fn value(&self) -> f64 {
         self.re()
     }
+    /// c += a·b. Dual numbers split the product into f64 products (value: a·b; tangent:
+    /// a·ḃ + ȧ·b) so that nalgebra's optimized f64 kernel does the work instead of the generic
+    /// triple loop.
+    fn gemm_acc(c: &mut DMatrix<Self>, a: &DMatrix<Self>, b: &DMatrix<Self>);
 }
 
 impl Scalar for f64 {
@@ -39,6 +43,9 @@ impl Scalar for f64 {
     fn slope(&self) -> f64 {
         0.0
     }
+    fn gemm_acc(c: &mut DMatrix<Self>, a: &DMatrix<Self>, b: &DMatrix<Self>) {
+        c.gemm(1.0, a, b, 1.0);
+    }
 }
 
 impl Scalar for Dual64 {
@@ -49,6 +56,16 @@ impl Scalar for Dual64 {
     #[inline]
     fn slope(&self) -> f64 {
         self.eps
+    }
+    fn gemm_acc(c: &mut DMatrix<Self>, a: &DMatrix<Self>, b: &DMatrix<Self>) {
+        let (a_re, a_eps) = (a.map(|v| v.re), a.map(|v| v.eps));
+        let (b_re, b_eps) = (b.map(|v| v.re), b.map(|v| v.eps));
+        let mut c_re = c.map(|v| v.re);
+        let mut c_eps = c.map(|v| v.eps);
+        c_re.gemm(1.0, &a_re, &b_re, 1.0);
+        c_eps.gemm(1.0, &a_re, &b_eps, 1.0);
+        c_eps.gemm(1.0, &a_eps, &b_re, 1.0);
+        *c = c_re.zip_map(&c_eps, Dual64::new);
     }
 }
 

@@ -501,8 +501,8 @@ impl<T: Scalar> RotorSystem<'_, T> {
             }
         }
         // Σ_points w S_outᵀ G S_in as one product (BLAS-like kernels for f64).
-        df_dp.gemm(T::one(), &self.out_shapes, &a_disp, T::one());
-        df_dpdot.gemm(T::one(), &self.out_shapes, &a_rate, T::one());
+        T::gemm_acc(&mut df_dp, &self.out_shapes, &a_disp);
+        T::gemm_acc(&mut df_dpdot, &self.out_shapes, &a_rate);
         (f, df_dp, df_dpdot)
     }
 
