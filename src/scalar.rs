@@ -138,6 +138,24 @@ pub fn cholesky_solve<T: Scalar>(a: &DMatrix<T>, b: &DMatrix<T>) -> Option<DMatr
 mod tests {
     use super::*;
 
+    /// The split dual matrix product equals nalgebra's generic one (the same sums of products,
+    /// reordered; tolerance 1e-14) in value and tangent parts.
+    #[test]
+    fn split_dual_gemm_matches_generic_product() {
+        let a = DMatrix::from_fn(5, 3, |i, j| {
+            Dual64::new((i as f64 + 1.3 * j as f64).sin(), (0.7 * i as f64 - j as f64).cos())
+        });
+        let b = DMatrix::from_fn(3, 4, |i, j| {
+            Dual64::new((i as f64 * 0.4 + j as f64).cos(), 0.1 * (i + j) as f64)
+        });
+        let mut c = DMatrix::from_element(5, 4, Dual64::new(0.25, -0.5));
+        let c_ref = &c + &a * &b;
+        Dual64::gemm_acc(&mut c, &a, &b);
+        for (u, v) in c.iter().zip(c_ref.iter()) {
+            assert!((u.re - v.re).abs() < 1e-14 && (u.eps - v.eps).abs() < 1e-14);
+        }
+    }
+
     /// Cholesky solve against nalgebra's (f64) and the closed-form derivative of A⁻¹b along
     /// dA: d(A⁻¹b) = −A⁻¹ dA A⁻¹ b (tolerance 1e-12).
     #[test]
