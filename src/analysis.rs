@@ -355,7 +355,7 @@ pub fn hub_loads_of(
             .filter(|a| a.iter().all(|v| v.is_finite()))
             .ok_or(FetError::NonFinite { iteration: 0 })?;
         let (force, moment) =
-            root_loads_with_aero(system, psi, &p, &pd, &pdd, &aero, case.blade.root_offset());
+            root_loads_with_aero(system, psi, &pdd, &aero, case.blade.root_offset());
         loads.push(RootLoads { force, moment });
     }
     let hub = hub_harmonics(&loads, case.n_blades)?;
@@ -405,6 +405,17 @@ pub fn fet_control_derivative(
 struct CoupledRotor<'a> {
     case: &'a Case,
     model: &'a ModalModel,
+    /// The hub loads of the last trim-residual evaluation and its (x, ξ): the solution's own
+    /// when the iteration stops there.
+    last: RefCell<Option<HubAt>>,
+}
+
+/// Root loads and hub harmonics at a state (x, ξ).
+struct HubAt {
+    x: Vec<f64>,
+    xi: DVector<f64>,
+    loads: Vec<RootLoads>,
+    hub: HubHarmonics,
 }
 
 impl CoupledRotor<'_> {
@@ -449,8 +460,15 @@ impl CoupledProblem for CoupledRotor<'_> {
         check_pitch_range(self.model, x)?;
         let flight = flight_condition(self.case, x);
         let system = RotorSystem::new(self.model, &flight);
-        let (_, hub) = hub_loads_of(self.case, &system, &self.template(xi))?;
-        Ok(trim_residual_of(self.case, x, &hub))
+        let (loads, hub) = hub_loads_of(self.case, &system, &self.template(xi))?;
+        let r = trim_residual_of(self.case, x, &hub);
+        *self.last.borrow_mut() = Some(HubAt {
+            x: x.to_vec(),
+            xi: xi.clone(),
+            loads,
+            hub,
+        });
+        Ok(r)
     }
     fn singular(&self, iteration: usize) -> AnalysisError {
         AnalysisError::Response(FetError::SingularJacobian { iteration })
@@ -536,20 +554,25 @@ fn trim_failure(e: TrimError<AnalysisError>) -> AnalysisError {
     }
 }
 
-/// The converged state (x, ξ) packaged with its hub loads and J.
+/// The converged state (x, ξ) packaged with its hub loads (computed unless `known`) and J;
+/// `stats` = (trim iterations, analyses, last residuals).
 fn trimmed_at(
     case: &Case,
     model: &ModalModel,
     x: &[f64],
     response: FetSolution,
-    iterations: usize,
-    evaluations: usize,
-    residual: Vec<f64>,
+    known: Option<(Vec<RootLoads>, HubHarmonics)>,
+    stats: (usize, usize, Vec<f64>),
 ) -> Result<TrimmedResponse, AnalysisError> {
+    let (iterations, evaluations, residual) = stats;
     let flight = flight_condition(case, x);
-    let system = RotorSystem::new(model, &flight);
-    let (root_loads, hub) = hub_loads_of(case, &system, &response)?;
-    drop(system);
+    let (root_loads, hub) = match known {
+        Some(k) => k,
+        None => {
+            let system = RotorSystem::new(model, &flight);
+            hub_loads_of(case, &system, &response)?
+        }
+    };
     let k = case.vehicle.coefficient_to_load();
     Ok(TrimmedResponse {
         controls: TrimVariables::from_array([x[0], x[1], x[2], x[3], x[4]]),
@@ -586,7 +609,11 @@ fn coupled_trim(
             tangents: None,
         },
     };
-    let problem = CoupledRotor { case, model };
+    let problem = CoupledRotor {
+        case,
+        model,
+        last: RefCell::new(None),
+    };
     let sol = crate::trim::coupled::solve(
         &problem,
         begin,
@@ -601,14 +628,18 @@ fn coupled_trim(
     };
     let response = FetSolution::from_nodal(&case.settings.fet, model.labels.len(), &sol.xi)
         .with_factor(sol.factor, info);
+    let known = problem
+        .last
+        .take()
+        .filter(|h| h.x == sol.x && h.xi == sol.xi)
+        .map(|h| (h.loads, h.hub));
     trimmed_at(
         case,
         model,
         &sol.x,
         response,
-        sol.info.iterations,
-        sol.info.evaluations,
-        sol.info.residual,
+        known,
+        (sol.info.iterations, sol.info.evaluations, sol.info.residual),
     )
 }
 
@@ -648,9 +679,8 @@ fn nested_trim(
         model,
         &x,
         ev.response,
-        info.iterations,
-        info.evaluations,
-        info.residual,
+        Some((ev.root_loads, ev.hub)),
+        (info.iterations, info.evaluations, info.residual),
     )
 }
 

@@ -143,7 +143,10 @@ mod tests {
     #[test]
     fn split_dual_gemm_matches_generic_product() {
         let a = DMatrix::from_fn(5, 3, |i, j| {
-            Dual64::new((i as f64 + 1.3 * j as f64).sin(), (0.7 * i as f64 - j as f64).cos())
+            Dual64::new(
+                (i as f64 + 1.3 * j as f64).sin(),
+                (0.7 * i as f64 - j as f64).cos(),
+            )
         });
         let b = DMatrix::from_fn(3, 4, |i, j| {
             Dual64::new((i as f64 * 0.4 + j as f64).cos(), 0.1 * (i + j) as f64)

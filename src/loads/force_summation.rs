@@ -18,7 +18,7 @@
 
 use super::hub::RootLoads;
 use crate::aero::strip::apparent_mass;
-use crate::response::rotor::{row, RotorSystem};
+use crate::response::rotor::{row, PointSample, RotorSystem};
 use crate::scalar::Scalar;
 use nalgebra::DVector;
 
@@ -45,25 +45,27 @@ pub fn root_loads_generic<T: Scalar>(
     pddot: &DVector<T>,
     root_offset: f64,
 ) -> ([T; 3], [T; 3]) {
-    let aero: Vec<[T; 4]> = system
+    let samples: Vec<PointSample<T>> = system
         .model
         .points
         .iter()
-        .map(|pt| system.aero_loads(pt, psi, &(&pt.shapes * p), &(&pt.shapes * pdot)))
+        .map(|pt| {
+            let (y, ydot) = (&pt.shapes * p, &pt.shapes * pdot);
+            let aero = system.aero_loads(pt, psi, &y, &ydot);
+            PointSample { y, ydot, aero }
+        })
         .collect();
-    root_loads_with_aero(system, psi, p, pdot, pddot, &aero, root_offset)
+    root_loads_with_aero(system, psi, pddot, &samples, root_offset)
 }
 
-/// [`root_loads_generic`] with the aerodynamic loads at the span points already evaluated at
-/// this state (e.g. by [`RotorSystem::force_value_with_aero`] for p̈): `aero[k]` belongs to
-/// `system.model.points[k]`.
+/// [`root_loads_generic`] with the field values, rates and aerodynamic loads at the span points
+/// already evaluated at this state (by [`RotorSystem::force_value_with_aero`], which p̈ needs
+/// anyway): `samples[k]` belongs to `system.model.points[k]`.
 pub fn root_loads_with_aero<T: Scalar>(
     system: &RotorSystem<'_, T>,
     psi: f64,
-    p: &DVector<T>,
-    pdot: &DVector<T>,
     pddot: &DVector<T>,
-    aero: &[[T; 4]],
+    samples: &[PointSample<T>],
     root_offset: f64,
 ) -> ([T; 3], [T; 3]) {
     let model = system.model;
@@ -72,9 +74,8 @@ pub fn root_loads_with_aero<T: Scalar>(
     let (tc, _, tc_ddot) = flight.control_pitch(psi);
     let mut force = [T::zero(); 3];
     let mut moment = [T::zero(); 3];
-    for (pt, a) in model.points.iter().zip(aero) {
-        let y = &pt.shapes * p;
-        let yd = &pt.shapes * pdot;
+    for (pt, sample) in model.points.iter().zip(samples) {
+        let (y, yd, a) = (&sample.y, &sample.ydot, &sample.aero);
         let ydd = &pt.shapes * pddot;
         let (u, v, w, phi) = (y[row::U], y[row::V], y[row::W], y[row::PHI]);
         let (ud, vd) = (yd[row::U], yd[row::V]);

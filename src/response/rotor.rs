@@ -134,6 +134,15 @@ pub struct RotorSystem<'a, T: Scalar = f64> {
     out_shapes: DMatrix<T>,
 }
 
+/// One span point's field values y = S p, rates ẏ = S ṗ (rows of [`row`]) and aerodynamic loads
+/// (p_x, p_y, p_z, q_φ, without apparent mass) at one state.
+#[derive(Debug, Clone)]
+pub struct PointSample<T: Scalar = f64> {
+    pub y: DVector<T>,
+    pub ydot: DVector<T>,
+    pub aero: [T; 4],
+}
+
 /// Aerodynamic and total distributed loads at one point, frame R (nondimensional, §0.2).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PointLoads {
@@ -262,18 +271,18 @@ impl<'a, T: Scalar> RotorSystem<'a, T> {
         self.force_value_into(psi, p, pdot, None)
     }
 
-    /// F(ψ, p, ṗ) and the aerodynamic loads at every span point ([`Self::aero_loads`], in the
-    /// order of the model's points), for force summation at the same state without evaluating
-    /// the strip loads twice.
+    /// F(ψ, p, ṗ) and, at every span point (in the order of the model's points), the field
+    /// values and rates and the aerodynamic loads it used ([`PointSample`]), for force summation
+    /// at the same state without evaluating them twice.
     pub fn force_value_with_aero(
         &self,
         psi: f64,
         p: &DVector<T>,
         pdot: &DVector<T>,
-    ) -> (DVector<T>, Vec<[T; 4]>) {
-        let mut aero = Vec::with_capacity(self.model.points.len());
-        let f = self.force_value_into(psi, p, pdot, Some(&mut aero));
-        (f, aero)
+    ) -> (DVector<T>, Vec<PointSample<T>>) {
+        let mut samples = Vec::with_capacity(self.model.points.len());
+        let f = self.force_value_into(psi, p, pdot, Some(&mut samples));
+        (f, samples)
     }
 
     fn force_value_into(
@@ -281,7 +290,7 @@ impl<'a, T: Scalar> RotorSystem<'a, T> {
         psi: f64,
         p: &DVector<T>,
         pdot: &DVector<T>,
-        mut aero_out: Option<&mut Vec<[T; 4]>>,
+        mut samples: Option<&mut Vec<PointSample<T>>>,
     ) -> DVector<T> {
         let (tc, _, _) = self.flight.control_pitch(psi);
         let mut f = -(self.model.stiffness.value(tc) * p) - &self.model.coriolis * pdot;
@@ -289,8 +298,8 @@ impl<'a, T: Scalar> RotorSystem<'a, T> {
             let y = &pt.shapes * p;
             let ydot = &pt.shapes * pdot;
             let aero = self.aero_loads(pt, psi, &y, &ydot);
-            if let Some(out) = aero_out.as_deref_mut() {
-                out.push(aero);
+            if let Some(out) = samples.as_deref_mut() {
+                out.push(PointSample { y, ydot, aero });
             }
             let loads = Self::distributed(pt, tc, aero);
             for (o, &r_out) in OUT_ROWS.iter().enumerate() {
