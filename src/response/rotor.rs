@@ -320,9 +320,9 @@ impl RotorSystem<'_> {
     /// local inflow exactly like ẇ (W_z = −(λ + ẇ)), and θ̈_c and ∂λ/∂ψ linearly through the
     /// noncirculatory lift and moment (§4.3); K̄(θ_c) and the propeller moment add their own
     /// θ_c-derivatives. `inflow` are the inflow field's tangents along α_s and λ (the
-    /// ε parts of [`InflowField::from_total`] in dual numbers). dK̄/dθ is a central difference of
-    /// the Chebyshev interpolant (step 1e-6 rad, error ≈ 1e-11 relative): this tangent drives the
-    /// coupled trim iteration, whose solution does not depend on it (§7.3).
+    /// ε parts of [`InflowField::from_total`] in dual numbers); dK̄/dθ is the Chebyshev
+    /// interpolant's own derivative. Exact: it drives the coupled trim iteration (§7.3) and gives
+    /// the implicit sensitivities their trim directions (§9.3).
     pub fn force_trim_tangent(
         &self,
         psi: f64,
@@ -337,9 +337,7 @@ impl RotorSystem<'_> {
         let (s, c) = psi.sin_cos();
         // ∂(θ_c, θ̇_c, θ̈_c)/∂(θ₀, θ_1c, θ_1s).
         let d_theta = [[1.0, c, s], [0.0, -s, c], [0.0, -c, -s]];
-        let h = 1e-6;
-        let dk = (self.model.stiffness.value(tc_f + h) - self.model.stiffness.value(tc_f - h))
-            / (2.0 * h);
+        let (_, dk) = self.model.stiffness.eval(tc_f);
         let dk_p = dk * p;
         let mut out = DMatrix::<f64>::zeros(n, 6);
         for k in 0..3 {

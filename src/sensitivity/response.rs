@@ -20,7 +20,9 @@
 //! FET Newton iteration nor the trim iteration is differentiated through.
 
 use super::modal::ModalTangent;
-use crate::analysis::{flight_condition, AnalysisError, Case, TrimmedResponse};
+use crate::analysis::{
+    fet_control_derivative, flight_condition, AnalysisError, Case, TrimmedResponse,
+};
 use crate::loads::force_summation::root_loads_generic;
 use crate::loads::hub::{hub_harmonics, RootLoads};
 use crate::response::fet::{residual, residual_generic, FetError};
@@ -217,12 +219,20 @@ impl<'a> TrimmedState<'a> {
         &self,
     ) -> Result<(DMatrix<f64>, Vec<(DVector<f64>, HubTangent)>), AnalysisError> {
         let base = ModalTangent::lift(self.model, None);
+        // ∂R/∂x for all six unknowns in one closed-form pass (the controls enter the strip loads
+        // like the elastic twist, the inflow like ẇ) instead of six dual-number residuals.
+        let dr_dx = fet_control_derivative(self.case, self.model, &self.x, &self.xi)?;
+        let singular = || AnalysisError::Response(FetError::SingularJacobian { iteration: 0 });
         let mut jx = DMatrix::zeros(TRIM_UNKNOWNS, TRIM_UNKNOWNS);
         let mut dirs = Vec::with_capacity(TRIM_UNKNOWNS);
         for i in 0..TRIM_UNKNOWNS {
             let mut dx = [0.0; TRIM_UNKNOWNS];
             dx[i] = 1.0;
-            let (w, hub) = self.direction(&base, &dx)?;
+            let w = self
+                .jacobian
+                .solve(&(-dr_dx.column(i).into_owned()))
+                .ok_or_else(singular)?;
+            let hub = self.hub_tangent(&base, &dx, &w)?;
             for (r, v) in hub.trim_residual.iter().enumerate() {
                 jx[(r, i)] = *v;
             }
