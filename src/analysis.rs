@@ -764,14 +764,24 @@ pub fn linear_matrix<T: crate::scalar::Scalar>(
 ) -> DMatrix<T> {
     let n = index.len();
     let (_, df_dp, df_dpdot) = system.force_generic(psi, p, pd);
-    let kp = df_dp.select_rows(index).select_columns(index);
-    let kv = df_dpdot.select_rows(index).select_columns(index);
     let mut a = DMatrix::<T>::zeros(2 * n, 2 * n);
     for i in 0..n {
         a[(i, n + i)] = T::one();
     }
-    a.view_mut((n, 0), (n, n)).copy_from(&(mass_inv * kp));
-    a.view_mut((n, n), (n, n)).copy_from(&(mass_inv * kv));
+    // [M̄⁻¹ ∂F/∂p, M̄⁻¹ ∂F/∂ṗ] restricted to the stability modes, without the intermediate
+    // selections (this runs at every RK4 stage point).
+    for (j, &cj) in index.iter().enumerate() {
+        for i in 0..n {
+            let (mut sp, mut sv) = (T::zero(), T::zero());
+            for (k, &rk) in index.iter().enumerate() {
+                let m = mass_inv[(i, k)];
+                sp += m * df_dp[(rk, cj)];
+                sv += m * df_dpdot[(rk, cj)];
+            }
+            a[(n + i, j)] = sp;
+            a[(n + i, n + j)] = sv;
+        }
+    }
     a
 }
 
