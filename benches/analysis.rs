@@ -4,7 +4,9 @@
 //! - `analysis/modal_model`: section constants already known; blade assembly at the basis pitch
 //!   and at the 17 pitch-interpolation nodes, modes, modal model.
 //! - `analysis/trimmed_response`: the coupled trim with the FET response and hub loads
-//!   (the "one trimmed response" target, ≤ 10 ms).
+//!   (the "one trimmed response" target, ≤ 10 ms), cold from the rigid-blade estimate.
+//! - `analysis/trimmed_response_warm`: the same from a neighbouring design's trim (θ₁ + 1°) with
+//!   its exact trim Jacobian and response tangent, as an optimization cycle starts it.
 //! - `analysis/stability`: Floquet analysis about the trim.
 //! - `gradient/exact`: dJ, dω (all modes), dσ for the 3 design variables (PHYSICS.md §9) on top
 //!   of a completed analysis — the target is ≤ 0.5 × one analysis and ≥ 5× cheaper than
@@ -16,7 +18,9 @@
 //!   examples/optimization_uncoupled.json (target ≤ 2 s).
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use rotoropt::analysis::{modal_model_with_parts, stability, trimmed_response};
+use rotoropt::analysis::{
+    modal_model_with_parts, stability, trimmed_response, trimmed_response_from, TrimStart,
+};
 use rotoropt::sensitivity::analysis_sensitivities;
 use rotoropt::spec::analysis::case_from_job;
 use serde_json::{json, Value};
@@ -62,6 +66,32 @@ fn bench(c: &mut Criterion) {
     });
     g.bench_function("trimmed_response", |b| {
         b.iter(|| trimmed_response(black_box(&case), &model).unwrap())
+    });
+    // Warm start the way an optimization does: the converged trim of a neighbouring design
+    // (θ₁ one degree away) with its exact trim Jacobian and response tangent.
+    let neighbour = {
+        let (spec_n, case_n, nd_n) = case_from_job(&job([16.0, 30.0, 15.0])).unwrap();
+        let derivs_n = spec_n
+            .blade
+            .stiffness_derivatives(&nd_n, case_n.blade.n_elements())
+            .unwrap();
+        let (model_n, modes_n, parts_n) =
+            modal_model_with_parts(&case_n.blade, &case_n.settings).unwrap();
+        let trimmed_n = trimmed_response(&case_n, &model_n).unwrap();
+        let sens = analysis_sensitivities(
+            &case_n, &model_n, &modes_n, &parts_n, &trimmed_n, &derivs_n, false,
+        )
+        .unwrap();
+        TrimStart {
+            unknowns: trimmed_n.trim_unknowns(),
+            xi: trimmed_n.response.xi(),
+            jacobian: Some(sens.trim_jacobian),
+            response_tangent: Some(sens.response_tangent),
+            factor: None,
+        }
+    };
+    g.bench_function("trimmed_response_warm", |b| {
+        b.iter(|| trimmed_response_from(black_box(&case), &model, Some(&neighbour)).unwrap())
     });
     g.bench_function("stability", |b| {
         b.iter(|| stability(black_box(&case), &model, &trimmed).unwrap())
