@@ -81,21 +81,24 @@ fn paper_case_trims_near_the_rigid_blade_estimates() {
 /// residuals and the iteration count — never a hang or a NaN result (forward-flight issue).
 #[test]
 fn non_converged_trim_is_a_typed_error_with_residuals() {
-    let mut doc = paper();
-    doc["settings"] = serde_json::json!({"trim": {"max_iterations": 1}});
-    match job::run(&doc, None, &mut NullObserver) {
-        Err(job::JobError::Numerical { code, details, .. }) => {
-            assert_eq!(code, "trim-not-converged");
-            let r = details["residual"].as_array().unwrap();
-            assert_eq!(
-                r.len(),
-                6,
-                "five equilibrium residuals and the inflow residual"
-            );
-            assert!(r.iter().all(|v| v.as_f64().unwrap().is_finite()));
-            assert_eq!(details["iterations"], 1);
+    // Both trim methods (coupled, the default, and nested) honour the bound.
+    for method in ["coupled", "nested"] {
+        let mut doc = paper();
+        doc["settings"] = serde_json::json!({"trim": {"max_iterations": 1, "method": method}});
+        match job::run(&doc, None, &mut NullObserver) {
+            Err(job::JobError::Numerical { code, details, .. }) => {
+                assert_eq!(code, "trim-not-converged", "{method}");
+                let r = details["residual"].as_array().unwrap();
+                assert_eq!(
+                    r.len(),
+                    6,
+                    "five equilibrium residuals and the inflow residual"
+                );
+                assert!(r.iter().all(|v| v.as_f64().unwrap().is_finite()));
+                assert_eq!(details["iterations"], 1, "{method}");
+            }
+            other => panic!("{method}: expected a trim failure, got {other:?}"),
         }
-        other => panic!("expected a trim failure, got {other:?}"),
     }
     // Non-physical flight conditions are rejected before any computation, by field.
     let mut bad = paper();
