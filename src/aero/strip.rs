@@ -219,19 +219,46 @@ pub fn velocities<T: DualNum<Primitive = f64> + Copy>(
     kin: &SectionKinematics<T>,
     flight: &FlightState<T>,
 ) -> Velocities<T> {
-    let (s, c) = flight.psi.sin_cos();
-    let w_r = [
+    let w_r = relative_wind(kin, flight, flight.psi.sin_cos());
+    velocities_from(&w_r, &t_dr(kin.v_prime, kin.w_prime))
+}
+
+/// The relative air velocity in frame R, W = (μ cosψ − u̇ + v, −(x + u + v̇ + μ sinψ), −(λ + ẇ))
+/// (§4.1 step 4), with (sinψ, cosψ) given.
+pub fn relative_wind<T: DualNum<Primitive = f64> + Copy>(
+    kin: &SectionKinematics<T>,
+    flight: &FlightState<T>,
+    (s, c): (T, T),
+) -> [T; 3] {
+    [
         flight.mu * c - kin.u_dot + kin.v,
         -(kin.x + kin.u + kin.v_dot + flight.mu * s),
         -(flight.lambda + kin.w_dot),
-    ];
-    let t = t_dr(kin.v_prime, kin.w_prime);
+    ]
+}
+
+/// U_R = (T_DR W)_x, U_T = −(T_DR W)_y, U_P = −(T_DR W)_z (§4.1 step 5).
+pub fn velocities_from<T: DualNum<Primitive = f64> + Copy>(
+    w_r: &[T; 3],
+    t: &[[T; 3]; 3],
+) -> Velocities<T> {
     let wd = |i: usize| t[i][0] * w_r[0] + t[i][1] * w_r[1] + t[i][2] * w_r[2];
     Velocities {
         ur: wd(0),
         ut: -wd(1),
         up: -wd(2),
     }
+}
+
+/// The noncirculatory gains (k_L, k_M) = (πγc̄/(12a), πγc̄²/(24a)) of §4.3: L̄_nc = k_L[…],
+/// M̄_nc = −k_M[…], shared by the loads, their tangents and the apparent mass.
+pub fn noncirculatory_gains(airfoil: &AirfoilSettings, consts: &AeroConstants) -> (f64, f64) {
+    let cbar = consts.chord_over_radius;
+    let a = airfoil.cl_alpha;
+    (
+        PI * consts.lock_number * cbar / (12.0 * a),
+        PI * consts.lock_number * cbar * cbar / (24.0 * a),
+    )
 }
 
 /// Circulatory loads in frame D from the air velocities and the pitch (§4.2, §4.3 moment).
@@ -337,9 +364,7 @@ pub fn noncirculatory_loads<T: DualNum<Primitive = f64> + Copy>(
     consts: &AeroConstants,
 ) -> DFrameLoads<T> {
     let cbar = consts.chord_over_radius;
-    let a = airfoil.cl_alpha;
-    let k_l = PI * consts.lock_number * cbar / (12.0 * a);
-    let k_m = PI * consts.lock_number * cbar * cbar / (24.0 * a);
+    let (k_l, k_m) = noncirculatory_gains(airfoil, consts);
     let up_dot = up_rate_velocity_part(kin, flight);
     let ut_th = vel.ut * kin.theta_dot;
     let l_nc = (ut_th - up_dot + kin.theta_ddot_known * (0.25 * cbar)) * k_l;
@@ -365,9 +390,7 @@ pub fn apparent_mass(airfoil: &AirfoilSettings, consts: &AeroConstants) -> Appar
         };
     }
     let cbar = consts.chord_over_radius;
-    let a = airfoil.cl_alpha;
-    let k_l = PI * consts.lock_number * cbar / (12.0 * a);
-    let k_m = PI * consts.lock_number * cbar * cbar / (24.0 * a);
+    let (k_l, k_m) = noncirculatory_gains(airfoil, consts);
     // p_z,acc = k_L(−ẅ + (c̄/4)φ̈), q_acc = −k_M(−½ẅ + (3/16)c̄ φ̈)  ⇒  M_A = −∂(p_z, q)/∂(ẅ, φ̈).
     ApparentMass {
         m_ww: k_l,

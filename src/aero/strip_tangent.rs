@@ -29,10 +29,12 @@
 //! directional derivative of the tangents themselves.
 
 use num_dual::DualNum;
-use std::f64::consts::PI;
 
 use super::airfoil::{coefficients_with_slopes, wrap_pi, AirfoilSettings};
-use super::strip::{t_dr, AeroConstants, FlightState, SectionKinematics, SectionLoads, Velocities};
+use super::strip::{
+    noncirculatory_gains, relative_wind, t_dr, velocities_from, AeroConstants, FlightState,
+    SectionKinematics, SectionLoads, Velocities,
+};
 
 /// Indices of the local kinematic variables in a load gradient.
 pub mod local {
@@ -199,9 +201,7 @@ fn noncirculatory_into<T: DualNum<Primitive = f64> + Copy>(
     out: &mut DLoads<T>,
 ) {
     let cbar = consts.chord_over_radius;
-    let a = airfoil.cl_alpha;
-    let k_l = PI * consts.lock_number * cbar / (12.0 * a);
-    let k_m = PI * consts.lock_number * cbar * cbar / (24.0 * a);
+    let (k_l, k_m) = noncirculatory_gains(airfoil, consts);
     // U̇_P = ∂λ/∂ψ + μ(ẇ′ cosψ − w′ sinψ), as in strip::up_rate_velocity_part.
     let up_dot = flight.dlambda_dpsi + flight.mu * (kin.w_dot_prime * c - kin.w_prime * s);
     let ut_th = vel.ut * kin.theta_dot;
@@ -239,18 +239,9 @@ pub fn section_loads_tangent<T: DualNum<Primitive = f64> + Copy>(
     let z = T::zero();
     // The velocities as in strip::velocities, keeping W and T_DR for the chain rule.
     let (s, c) = flight.psi.sin_cos();
-    let w_r = [
-        flight.mu * c - kin.u_dot + kin.v,
-        -(kin.x + kin.u + kin.v_dot + flight.mu * s),
-        -(flight.lambda + kin.w_dot),
-    ];
+    let w_r = relative_wind(kin, flight, (s, c));
     let t = t_dr(kin.v_prime, kin.w_prime);
-    let wd = |i: usize| t[i][0] * w_r[0] + t[i][1] * w_r[1] + t[i][2] * w_r[2];
-    let vel = Velocities {
-        ur: wd(0),
-        ut: -wd(1),
-        up: -wd(2),
-    };
+    let vel = velocities_from(&w_r, &t);
     let sc_theta = kin.theta.sin_cos();
     let mut dl = DLoads {
         f: [z; 4],

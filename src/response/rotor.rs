@@ -266,6 +266,18 @@ impl<'a, T: Scalar> RotorSystem<'a, T> {
         ]
     }
 
+    /// f += w S_outᵀ l at one point: the distributed loads of [`Self::distributed`] from its
+    /// aerodynamic loads, projected on the modes.
+    fn add_point_force(f: &mut DVector<T>, pt: &SpanPoint<T>, tc: T, aero: [T; 4]) {
+        let loads = Self::distributed(pt, tc, aero);
+        for (o, &r_out) in OUT_ROWS.iter().enumerate() {
+            let s_out = pt.shapes.row(r_out);
+            for i in 0..f.len() {
+                f[i] += s_out[i] * loads[o] * pt.weight;
+            }
+        }
+    }
+
     /// F(ψ, p, ṗ) alone (no tangents), e.g. for p̈ = M̄⁻¹F.
     pub fn force_value(&self, psi: f64, p: &DVector<T>, pdot: &DVector<T>) -> DVector<T> {
         self.force_value_into(psi, p, pdot, None)
@@ -301,13 +313,7 @@ impl<'a, T: Scalar> RotorSystem<'a, T> {
             if let Some(out) = samples.as_deref_mut() {
                 out.push(PointSample { y, ydot, aero });
             }
-            let loads = Self::distributed(pt, tc, aero);
-            for (o, &r_out) in OUT_ROWS.iter().enumerate() {
-                let s_out = pt.shapes.row(r_out);
-                for i in 0..f.len() {
-                    f[i] += s_out[i] * loads[o] * pt.weight;
-                }
-            }
+            Self::add_point_force(&mut f, pt, tc, aero);
         }
         f
     }
@@ -333,11 +339,10 @@ impl RotorSystem<'_> {
         let n = self.model.labels.len();
         let control = self.flight.control_pitch(psi);
         let (tc, _, _) = control;
-        let tc_f = tc;
         let (s, c) = psi.sin_cos();
         // ∂(θ_c, θ̇_c, θ̈_c)/∂(θ₀, θ_1c, θ_1s).
         let d_theta = [[1.0, c, s], [0.0, -s, c], [0.0, -c, -s]];
-        let (_, dk) = self.model.stiffness.eval(tc_f);
+        let (_, dk) = self.model.stiffness.eval(tc);
         let dk_p = dk * p;
         let mut out = DMatrix::<f64>::zeros(n, 6);
         for k in 0..3 {
@@ -346,10 +351,8 @@ impl RotorSystem<'_> {
             }
         }
         let cbar = self.flight.aero.chord_over_radius;
-        let a = self.flight.airfoil.cl_alpha;
-        let gamma = self.flight.aero.lock_number;
-        let k_l = std::f64::consts::PI * gamma * cbar / (12.0 * a);
-        let k_m = std::f64::consts::PI * gamma * cbar * cbar / (24.0 * a);
+        let (k_l, k_m) =
+            crate::aero::strip::noncirculatory_gains(&self.flight.airfoil, &self.flight.aero);
         let nc = self.flight.airfoil.noncirculatory;
         let mut y = DVector::<f64>::zeros(row::COUNT);
         let mut ydot = DVector::<f64>::zeros(row::COUNT);
@@ -383,10 +386,13 @@ impl RotorSystem<'_> {
             } else {
                 ([0.0; 4], [0.0; 4])
             };
-            let prop = -(2.0 * (tc_f + pt.builtin_pitch)).cos() * pt.mass * pt.km_diff;
+            let prop = -(2.0 * (tc + pt.builtin_pitch)).cos() * pt.mass * pt.km_diff;
             // ∂λ(x̄, ψ)/∂(α_s, λ) and ∂(∂λ/∂ψ)/∂(α_s, λ).
-            let dl = inflow.map(|f| f.lambda_at(pt.x, psi).eps);
-            let dlp = inflow.map(|f| f.dlambda_dpsi(pt.x, psi).eps);
+            let rates = inflow.map(|f| {
+                let (l, lp) = f.lambda_and_rate(pt.x, (s, c));
+                (l.eps, lp.eps)
+            });
+            let (dl, dlp) = (rates.map(|r| r.0), rates.map(|r| r.1));
             let weight = pt.weight;
             for (o, &r_out) in OUT_ROWS.iter().enumerate() {
                 let per = [g(o, local::THETA), g(o, local::THETA_DOT), d_thdd[o]];
@@ -473,13 +479,7 @@ impl<T: Scalar> RotorSystem<'_, T> {
                 &self.flight.aero,
             );
             let l = lt.loads;
-            let loads = Self::distributed(pt, tc, [l.px, l.py, l.pz, l.q_phi]);
-            for (o, &r_out) in OUT_ROWS.iter().enumerate() {
-                let s_out = pt.shapes.row(r_out);
-                for i in 0..n {
-                    f[i] += s_out[i] * loads[o] * pt.weight;
-                }
-            }
+            Self::add_point_force(&mut f, pt, tc, [l.px, l.py, l.pz, l.q_phi]);
             // The weighted gradients over the field rows, input-major so that the four outputs
             // of one input form a contiguous (vectorizable) block; the loads do not depend on w
             // itself (only on its slope and rate), so that input is left out.
