@@ -91,8 +91,9 @@ fn finite_or<E>(r: Vec<f64>, n: usize, iteration: usize) -> Result<Vec<f64>, Tri
     Ok(r)
 }
 
-/// (B, S): the response tangent and the total trim Jacobian.
-type Tangents = (DMatrix<f64>, DMatrix<f64>);
+/// (B, S, r): the response tangent, the total trim Jacobian and the trim residual at the state
+/// they were taken at.
+type Tangents = (DMatrix<f64>, DMatrix<f64>, Vec<f64>);
 
 /// B = −J⁻¹ ∂R/∂x (∂R/∂x from the problem when it has it, else forward differences) and
 /// S = ∂r/∂x + ∂r/∂ξ B by forward differences along (B_k, e_k), at (ξ, x).
@@ -144,7 +145,39 @@ fn tangents<P: CoupledProblem>(
         }
         b.set_column(k, &bk);
     }
-    Ok((b, s))
+    Ok((b, s, t0))
+}
+
+/// One chord step of the response at fixed x: ξ ← ξ − J⁻¹R(ξ, x); returns ‖Δξ‖∞.
+fn chord_step<P: CoupledProblem>(
+    p: &P,
+    factor: &FetFactor,
+    x: &[f64],
+    xi: &mut DVector<f64>,
+    iteration: usize,
+) -> Result<f64, TrimError<P::Error>> {
+    let res = p.fet_residual(x, xi).map_err(TrimError::Analysis)?;
+    let d = factor
+        .solve(&(-res))
+        .ok_or_else(|| TrimError::Analysis(p.singular(iteration)))?;
+    let step = d.amax();
+    *xi += d;
+    Ok(step)
+}
+
+/// One Newton step of the response at fixed x (assemble, factor, step); returns the factor.
+fn newton_step<P: CoupledProblem>(
+    p: &P,
+    x: &[f64],
+    xi: &mut DVector<f64>,
+    iteration: usize,
+) -> Result<Arc<FetFactor>, TrimError<P::Error>> {
+    let (r, f) = p.fet_factor(x, xi).map_err(TrimError::Analysis)?;
+    let d = f
+        .solve(&(-r))
+        .ok_or_else(|| TrimError::Analysis(p.singular(iteration)))?;
+    *xi += d;
+    Ok(Arc::new(f))
 }
 
 /// Solve R = 0, r = 0 from `start` with FET tolerance `fet_tolerance` (on ‖Δξ‖∞) and the trim
@@ -165,26 +198,19 @@ pub fn solve<P: CoupledProblem>(
         .tangents
         .filter(|(b, s)| b.shape() == (xi.len(), n) && s.shape() == (n, n))
         .filter(|_| !settings.full_newton);
-    let factor = match start.factor.filter(|_| !settings.full_newton) {
+    // Cold: one Newton step of the response at the starting controls.
+    let mut factor = match start.factor.filter(|_| !settings.full_newton) {
         Some(f) => f,
-        None => {
-            // One Newton step of the response at the starting controls.
-            let (r, f) = p.fet_factor(&x, &xi).map_err(TrimError::Analysis)?;
-            let d = f
-                .solve(&(-r))
-                .ok_or_else(|| TrimError::Analysis(p.singular(0)))?;
-            xi += d;
-            Arc::new(f)
-        }
+        None => newton_step(p, &x, &mut xi, 0)?,
     };
     let (mut b, mut s) = match given {
         Some(t) => t,
         None => {
             rebuilds += 1;
-            tangents(p, &factor, &x, &xi, h, 0, &mut evaluations)?
+            let (b, s, _) = tangents(p, &factor, &x, &xi, h, 0, &mut evaluations)?;
+            (b, s)
         }
     };
-    let mut factor = factor;
     let mut last_fet = f64::INFINITY;
     let mut last_r = f64::INFINITY;
     let mut slow_sweeps = 0usize;
@@ -192,12 +218,7 @@ pub fn solve<P: CoupledProblem>(
     // The previous sweep's trim step and residual, for Broyden's update of S.
     let mut previous: Option<(DVector<f64>, Vec<f64>)> = None;
     for iteration in 0..settings.max_iterations {
-        let res = p.fet_residual(&x, &xi).map_err(TrimError::Analysis)?;
-        let d = factor
-            .solve(&(-res))
-            .ok_or_else(|| TrimError::Analysis(p.singular(iteration)))?;
-        let fet_step = d.amax();
-        xi += d;
+        let fet_step = chord_step(p, &factor, &x, &mut xi, iteration)?;
         r = finite_or(
             p.trim_residual(&x, &xi).map_err(TrimError::Analysis)?,
             n,
@@ -221,12 +242,7 @@ pub fn solve<P: CoupledProblem>(
             let mut step = fet_step;
             let mut chord_steps = 0;
             while step >= fet_tolerance && chord_steps < settings.max_iterations {
-                let res = p.fet_residual(&x, &xi).map_err(TrimError::Analysis)?;
-                let d = factor
-                    .solve(&(-res))
-                    .ok_or_else(|| TrimError::Analysis(p.singular(iteration)))?;
-                let next = d.amax();
-                xi += d;
+                let next = chord_step(p, &factor, &x, &mut xi, iteration)?;
                 chord_steps += 1;
                 if next > 0.5 * step {
                     step = next;
@@ -271,23 +287,12 @@ pub fn solve<P: CoupledProblem>(
             && (r_norm > last_r || (fet_step > 4.0 * last_fet && r_norm > 0.1 * last_r));
         last_fet = fet_step;
         if settings.full_newton || diverging || (iteration >= 2 && slow_sweeps >= 2) {
-            let (res, f) = p.fet_factor(&x, &xi).map_err(TrimError::Analysis)?;
-            let d = f
-                .solve(&(-res))
-                .ok_or_else(|| TrimError::Analysis(p.singular(iteration)))?;
-            xi += d;
-            let (bn, sn) = tangents(p, &f, &x, &xi, h, iteration, &mut evaluations)?;
-            factor = Arc::new(f);
-            b = bn;
-            s = sn;
+            factor = newton_step(p, &x, &mut xi, iteration)?;
+            // The tangents' base point is this state: its trim residual is the one to step on.
+            (b, s, r) = tangents(p, &factor, &x, &xi, h, iteration, &mut evaluations)?;
             rebuilds += 1;
             slow_sweeps = 0;
             previous = None;
-            r = finite_or(
-                p.trim_residual(&x, &xi).map_err(TrimError::Analysis)?,
-                n,
-                iteration,
-            )?;
         }
         last_r = max_abs(&r);
         let dx = s
