@@ -363,15 +363,15 @@ pub fn hub_loads_of(
 }
 
 /// The trim residual r (five equilibrium residuals and the Glauert inflow residual, §7.3) for
-/// trim unknowns x and steady hub loads.
-fn trim_residual_of(case: &Case, x: &[f64], hub: &HubHarmonics) -> Vec<f64> {
+/// trim unknowns x = (θ₀, θ_1c, θ_1s, α_s, φ_s, λ) and steady hub loads [F_x … M_z], in the
+/// generic scalar (dual inputs give its exact directional derivative, [`crate::sensitivity`]).
+pub fn trim_residual_of<T: crate::scalar::Scalar>(case: &Case, x: &[T], steady: &[T; 6]) -> Vec<T> {
     let k = case.vehicle.coefficient_to_load();
     let mu = case.vehicle.advance_ratio;
-    let vars = TrimVariables::from_array([x[0], x[1], x[2], x[3], x[4]]);
-    let mut r = trim::residual(&hub.steady, &vars, &case.vehicle).to_vec();
-    let ct = hub.steady.Fz / k;
+    let mut r = trim::equilibrium::residual_generic(steady, x[3], x[4], &case.vehicle).to_vec();
+    let ct = steady[2] / k;
     let lambda = x[5];
-    r.push(lambda - mu * x[3].tan() - ct / (2.0 * (mu * mu + lambda * lambda).sqrt()));
+    r.push(lambda - x[3].tan() * mu - ct / ((lambda * lambda + mu * mu).sqrt() * 2.0));
     r
 }
 
@@ -422,32 +422,41 @@ impl CoupledRotor<'_> {
     fn template(&self, xi: &DVector<f64>) -> FetSolution {
         FetSolution::from_nodal(&self.case.settings.fet, self.model.labels.len(), xi)
     }
+
+    /// `f` on the rotor system at trim unknowns x, after the pitch-range check.
+    fn at<R>(
+        &self,
+        x: &[f64],
+        f: impl FnOnce(&RotorSystem<'_>) -> Result<R, AnalysisError>,
+    ) -> Result<R, AnalysisError> {
+        check_pitch_range(self.model, x)?;
+        let flight = flight_condition(self.case, x);
+        f(&RotorSystem::new(self.model, &flight))
+    }
 }
 
 impl CoupledProblem for CoupledRotor<'_> {
     type Error = AnalysisError;
     fn fet_residual(&self, x: &[f64], xi: &DVector<f64>) -> Result<DVector<f64>, AnalysisError> {
-        check_pitch_range(self.model, x)?;
-        let flight = flight_condition(self.case, x);
-        let system = RotorSystem::new(self.model, &flight);
-        Ok(fet_residual(&system, &self.case.settings.fet, xi, false)?.0)
+        self.at(x, |system| {
+            Ok(fet_residual(system, &self.case.settings.fet, xi, false)?.0)
+        })
     }
     fn fet_factor(
         &self,
         x: &[f64],
         xi: &DVector<f64>,
     ) -> Result<(DVector<f64>, FetFactor), AnalysisError> {
-        check_pitch_range(self.model, x)?;
-        let flight = flight_condition(self.case, x);
-        let system = RotorSystem::new(self.model, &flight);
-        let (r, j) = fet_residual(&system, &self.case.settings.fet, xi, true)?;
-        let f = FetFactor::new(
-            &j,
-            self.model.labels.len(),
-            self.case.settings.fet.time_elements,
-        )
-        .ok_or(FetError::SingularJacobian { iteration: 0 })?;
-        Ok((r, f))
+        self.at(x, |system| {
+            let (r, j) = fet_residual(system, &self.case.settings.fet, xi, true)?;
+            let f = FetFactor::new(
+                &j,
+                self.model.labels.len(),
+                self.case.settings.fet.time_elements,
+            )
+            .ok_or(FetError::SingularJacobian { iteration: 0 })?;
+            Ok((r, f))
+        })
     }
     fn fet_control_derivative(
         &self,
@@ -457,11 +466,10 @@ impl CoupledProblem for CoupledRotor<'_> {
         Some(fet_control_derivative(self.case, self.model, x, xi))
     }
     fn trim_residual(&self, x: &[f64], xi: &DVector<f64>) -> Result<Vec<f64>, AnalysisError> {
-        check_pitch_range(self.model, x)?;
-        let flight = flight_condition(self.case, x);
-        let system = RotorSystem::new(self.model, &flight);
-        let (loads, hub) = hub_loads_of(self.case, &system, &self.template(xi))?;
-        let r = trim_residual_of(self.case, x, &hub);
+        let (loads, hub) = self.at(x, |system| {
+            hub_loads_of(self.case, system, &self.template(xi))
+        })?;
+        let r = trim_residual_of(self.case, x, &hub.steady.to_array());
         *self.last.borrow_mut() = Some(HubAt {
             x: x.to_vec(),
             xi: xi.clone(),
@@ -663,7 +671,7 @@ fn nested_trim(
         let ev = evaluate_with_factor(case, model, x, &warm.borrow(), factor.take())?;
         *warm.borrow_mut() = ev.response.xi();
         *factor.borrow_mut() = ev.response.shared_factor();
-        Ok(trim_residual_of(case, x, &ev.hub))
+        Ok(trim_residual_of(case, x, &ev.hub.steady.to_array()))
     };
     let x0 = start
         .map(|s| s.unknowns.clone())

@@ -21,7 +21,8 @@
 
 use super::modal::ModalTangent;
 use crate::analysis::{
-    fet_control_derivative, flight_condition, AnalysisError, Case, TrimmedResponse,
+    fet_control_derivative, flight_condition, trim_residual_of, AnalysisError, Case,
+    TrimmedResponse,
 };
 use crate::loads::force_summation::root_loads_generic;
 use crate::loads::hub::{hub_harmonics, RootLoads};
@@ -30,7 +31,7 @@ use crate::response::fet_factor::FetFactor;
 use crate::response::rotor::{ModalModel, RotorSystem};
 use crate::scalar::{cholesky_solve, lift_vector};
 use nalgebra::{DMatrix, DVector};
-use num_dual::{Dual64, DualNum};
+use num_dual::Dual64;
 use std::sync::Arc;
 
 /// Number of trim unknowns x = (θ₀, θ_1c, θ_1s, α_s, φ_s, λ).
@@ -181,14 +182,7 @@ impl<'a> TrimmedState<'a> {
         let d = hub_harmonics(&eps, self.case.n_blades)?;
         let (h, dh) = (self.trimmed.hub.steady.to_array(), d.steady.to_array());
         let steady: [Dual64; 6] = std::array::from_fn(|i| Dual64::new(h[i], dh[i]));
-        let mut r =
-            crate::trim::equilibrium::residual_generic(&steady, xd[3], xd[4], &self.case.vehicle)
-                .to_vec();
-        let k = self.case.vehicle.coefficient_to_load();
-        let mu = self.case.vehicle.advance_ratio;
-        let lambda = xd[5];
-        let ct = steady[2] / k;
-        r.push(lambda - xd[3].tan() * mu - ct / ((lambda * lambda + mu * mu).sqrt() * 2.0));
+        let r = trim_residual_of(self.case, &xd, &steady);
         Ok(HubTangent {
             steady: d.steady.to_array(),
             cos: d.cos.to_array(),
