@@ -299,31 +299,43 @@ fn assemble<S: PeriodicSystem + ?Sized>(
             let (h, dh, w) = (&quad.h[q], &quad.dh[q], quad.w[q]);
             let psi = psi_e + quad.s[q] * quad.dpsi;
             let (p, pd) = interpolate(xi, e, h, dh, n, n_nodes);
-            let ev = if with_jacobian {
-                system.force(psi, &p, &pd)
+            // Forces with tangents only when the Jacobian is wanted.
+            let (f, tangents) = if with_jacobian {
+                let ev = system.force(psi, &p, &pd);
+                check_force(&ev, n)?;
+                (ev.f, Some((ev.df_dp, ev.df_dpdot)))
             } else {
-                ForceEval {
-                    f: system.force_value(psi, &p, &pd),
-                    df_dp: DMatrix::zeros(n, n),
-                    df_dpdot: DMatrix::zeros(n, n),
+                let f = system.force_value(psi, &p, &pd);
+                if f.len() != n {
+                    return Err(FetError::Dimension {
+                        what: "force",
+                        expected: n,
+                        found: f.len(),
+                    });
                 }
+                (f, None)
             };
-            check_force(&ev, n)?;
             let mpd = m * &pd;
             for j in 0..5 {
                 let gj = global_node(e, j, n_nodes);
                 let mut rows = r.rows_mut(gj * n, n);
-                rows.axpy(w * h[j], &ev.f, 1.0);
+                rows.axpy(w * h[j], &f, 1.0);
                 rows.axpy(w * dh[j], &mpd, 1.0);
             }
-            if with_jacobian {
+            if let Some((kp, kv)) = &tangents {
                 for j in 0..5 {
                     let gj = global_node(e, j, n_nodes);
                     for k in 0..5 {
                         let gk = global_node(e, k, n_nodes);
                         let (a, b, c) = (w * h[j] * h[k], w * h[j] * dh[k], w * dh[j] * dh[k]);
+                        // blk += K_p a + K_v b + M c, entry by entry (no temporaries).
                         let mut blk = jac.view_mut((gj * n, gk * n), (n, n));
-                        blk += &ev.df_dp * a + &ev.df_dpdot * b + m * c;
+                        for col in 0..n {
+                            for row in 0..n {
+                                blk[(row, col)] +=
+                                    kp[(row, col)] * a + kv[(row, col)] * b + m[(row, col)] * c;
+                            }
+                        }
                     }
                 }
             }
