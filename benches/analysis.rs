@@ -23,26 +23,15 @@ use rotoropt::analysis::{
 };
 use rotoropt::sensitivity::analysis_sensitivities;
 use rotoropt::spec::analysis::case_from_job;
+mod common;
+
+use common::analysis_job;
 use serde_json::{json, Value};
 use std::hint::black_box;
 
-fn job(theta: [f64; 3]) -> Value {
-    let mut v: Value =
-        serde_json::from_str(include_str!("../examples/optimization_uncoupled.json")).unwrap();
-    let o = v.as_object_mut().unwrap();
-    for k in ["design_variables", "constraints", "optimizer"] {
-        o.remove(k);
-    }
-    o.insert("kind".into(), json!("analysis"));
-    for (n, t) in ["theta1", "theta2", "theta3"].iter().zip(theta) {
-        v["blade"]["spar"]["design_variables"][n] = json!(t);
-    }
-    v
-}
-
 /// One complete analysis from the job document: J and the 1L exponent.
 fn full_analysis(theta: [f64; 3]) -> (f64, f64) {
-    let (_, case, _) = case_from_job(&job(theta)).unwrap();
+    let (_, case, _) = case_from_job(&analysis_job(theta)).unwrap();
     let (model, _, _) = modal_model_with_parts(&case.blade, &case.settings).unwrap();
     let trimmed = trimmed_response(&case, &model).unwrap();
     let f = stability(&case, &model, &trimmed).unwrap();
@@ -51,7 +40,7 @@ fn full_analysis(theta: [f64; 3]) -> (f64, f64) {
 
 fn bench(c: &mut Criterion) {
     let theta = [15.0, 30.0, 15.0];
-    let (spec, case, nd) = case_from_job(&job(theta)).unwrap();
+    let (spec, case, nd) = case_from_job(&analysis_job(theta)).unwrap();
     let derivs = spec
         .blade
         .stiffness_derivatives(&nd, case.blade.n_elements())
@@ -70,7 +59,7 @@ fn bench(c: &mut Criterion) {
     // Warm start the way an optimization does: the converged trim of a neighbouring design
     // (θ₁ one degree away) with its exact trim Jacobian and response tangent.
     let neighbour = {
-        let (spec_n, case_n, nd_n) = case_from_job(&job([16.0, 30.0, 15.0])).unwrap();
+        let (spec_n, case_n, nd_n) = case_from_job(&analysis_job([16.0, 30.0, 15.0])).unwrap();
         let derivs_n = spec_n
             .blade
             .stiffness_derivatives(&nd_n, case_n.blade.n_elements())
@@ -152,7 +141,7 @@ fn bench(c: &mut Criterion) {
     g.sample_size(10);
     for nt in [2usize, 4, 8] {
         for n_modes in [5usize, 8] {
-            let mut doc = job(theta);
+            let mut doc = analysis_job(theta);
             doc["discretization"]["time_elements"] = json!(nt);
             doc["discretization"]["trim_modes"] = json!(n_modes);
             let (_, case, _) = case_from_job(&doc).unwrap();

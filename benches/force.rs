@@ -13,22 +13,16 @@ use num_dual::Dual64;
 use rotoropt::analysis::{flight_condition, modal_model_with_parts, trimmed_response};
 use rotoropt::response::rotor::RotorSystem;
 use rotoropt::spec::analysis::case_from_job;
-use serde_json::{json, Value};
+mod common;
+
+use common::analysis_job;
 use std::hint::black_box;
 
-fn job() -> Value {
-    let mut v: Value =
-        serde_json::from_str(include_str!("../examples/optimization_uncoupled.json")).unwrap();
-    let o = v.as_object_mut().unwrap();
-    for k in ["design_variables", "constraints", "optimizer"] {
-        o.remove(k);
-    }
-    o.insert("kind".into(), json!("analysis"));
-    v
-}
+/// The paper's starting design (15°, 30°, 15°).
+const PAPER_START: [f64; 3] = [15.0, 30.0, 15.0];
 
 fn bench(c: &mut Criterion) {
-    let (_, case, _) = case_from_job(&job()).unwrap();
+    let (_, case, _) = case_from_job(&analysis_job(PAPER_START)).unwrap();
     let (model, _, _) = modal_model_with_parts(&case.blade, &case.settings).unwrap();
     let trimmed = trimmed_response(&case, &model).unwrap();
     let flight = flight_condition(&case, &trimmed.trim_unknowns());
