@@ -92,34 +92,20 @@ fn bench(c: &mut Criterion) {
 
     let mut g = c.benchmark_group("gradient");
     g.sample_size(10);
-    g.bench_function("exact", |b| {
-        b.iter(|| {
-            analysis_sensitivities(
-                black_box(&case),
-                &model,
-                &modes,
-                &parts,
-                &trimmed,
-                &derivs,
-                true,
-            )
-            .unwrap()
-        })
-    });
-    g.bench_function("exact_without_stability", |b| {
-        b.iter(|| {
-            analysis_sensitivities(
-                black_box(&case),
-                &model,
-                &modes,
-                &parts,
-                &trimmed,
-                &derivs,
-                false,
-            )
-            .unwrap()
-        })
-    });
+    let exact = |with_stability: bool| {
+        analysis_sensitivities(
+            black_box(&case),
+            &model,
+            &modes,
+            &parts,
+            &trimmed,
+            &derivs,
+            with_stability,
+        )
+        .unwrap()
+    };
+    g.bench_function("exact", |b| b.iter(|| exact(true)));
+    g.bench_function("exact_without_stability", |b| b.iter(|| exact(false)));
     g.bench_function("central_differences", |b| {
         b.iter(|| {
             let h = 0.5;
