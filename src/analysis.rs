@@ -395,7 +395,7 @@ pub fn fet_control_derivative(
         flight_condition(case, &xd).inflow
     };
     let (inflow_alpha, inflow_lambda) = (along(3), along(5));
-    let template = FetSolution::from_nodal(&case.settings.fet, model.labels.len(), xi);
+    let template = FetSolution::from_nodal(&case.settings.fet, model.labels.len(), xi)?;
     Ok(template.residual_derivative(6, |psi, p, pd| {
         system.force_trim_tangent(psi, p, pd, [&inflow_alpha, &inflow_lambda])
     })?)
@@ -419,8 +419,12 @@ struct HubAt {
 }
 
 impl CoupledRotor<'_> {
-    fn template(&self, xi: &DVector<f64>) -> FetSolution {
-        FetSolution::from_nodal(&self.case.settings.fet, self.model.labels.len(), xi)
+    fn template(&self, xi: &DVector<f64>) -> Result<FetSolution, AnalysisError> {
+        Ok(FetSolution::from_nodal(
+            &self.case.settings.fet,
+            self.model.labels.len(),
+            xi,
+        )?)
     }
 
     /// `f` on the rotor system at trim unknowns x, after the pitch-range check.
@@ -467,7 +471,7 @@ impl CoupledProblem for CoupledRotor<'_> {
     }
     fn trim_residual(&self, x: &[f64], xi: &DVector<f64>) -> Result<Vec<f64>, AnalysisError> {
         let (loads, hub) = self.at(x, |system| {
-            hub_loads_of(self.case, system, &self.template(xi))
+            hub_loads_of(self.case, system, &self.template(xi)?)
         })?;
         let r = trim_residual_of(self.case, x, &hub.steady.to_array());
         *self.last.borrow_mut() = Some(HubAt {
@@ -634,7 +638,7 @@ fn coupled_trim(
         residual_norm: f64::NAN,
         step_norm: sol.fet_step,
     };
-    let response = FetSolution::from_nodal(&case.settings.fet, model.labels.len(), &sol.xi)
+    let response = FetSolution::from_nodal(&case.settings.fet, model.labels.len(), &sol.xi)?
         .with_factor(sol.factor, info);
     let known = problem
         .last

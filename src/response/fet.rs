@@ -594,20 +594,26 @@ fn newton<S: PeriodicSystem + ?Sized>(
 
 impl FetSolution {
     /// The solution with nodal vector `xi` (node-major) on the discretization of `settings`,
-    /// `dim` coordinates per node, without a Jacobian (e.g. a coupled trim's state).
-    pub fn from_nodal(settings: &FetSettings, dim: usize, xi: &DVector<f64>) -> FetSolution {
+    /// `dim` coordinates per node, without a Jacobian (e.g. a coupled trim's state). A vector of
+    /// the wrong length is a dimension error.
+    pub fn from_nodal(
+        settings: &FetSettings,
+        dim: usize,
+        xi: &DVector<f64>,
+    ) -> Result<FetSolution, FetError> {
         let nt = settings.time_elements;
-        FetSolution {
+        if xi.len() != 4 * nt * dim {
+            return Err(FetError::Dimension {
+                what: "nodal vector",
+                expected: 4 * nt * dim,
+                found: xi.len(),
+            });
+        }
+        Ok(FetSolution {
             time_elements: nt,
             dim,
             nodes: (0..4 * nt)
-                .map(|g| {
-                    let mut v = DVector::zeros(dim);
-                    for i in 0..dim {
-                        v[i] = xi.get(g * dim + i).copied().unwrap_or(0.0);
-                    }
-                    v
-                })
+                .map(|g| xi.rows(g * dim, dim).into_owned())
                 .collect(),
             info: FetInfo {
                 iterations: 0,
@@ -618,7 +624,7 @@ impl FetSolution {
             jacobian: DMatrix::zeros(0, 0),
             jacobian_current: false,
             factor: None,
-        }
+        })
     }
 
     /// This solution with a (neighbouring state's) factorization and solver statistics.
