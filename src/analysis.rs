@@ -18,6 +18,7 @@ use crate::response::fet::{
     residual as fet_residual, solve_with_factor, FetError, FetSettings, FetSolution,
 };
 use crate::response::fet_factor::FetFactor;
+use crate::response::moderate::{ModeratePoint, StructuralModel};
 use crate::response::pitch::{PitchInterpolant, DEFAULT_NODES, DEFAULT_PITCH_RANGE};
 use crate::response::rotor::{FlightCondition, ModalModel, RotorSystem, SpanPoint};
 use crate::trim::coupled::{CoupledProblem, CoupledStart};
@@ -49,6 +50,8 @@ pub struct AnalysisSettings {
     pub stability_modes: Vec<String>,
     /// RK4 integration of the Floquet transition matrix.
     pub floquet: crate::stability::TransitionSettings,
+    /// Linear structure (Option B) or with the moderate-deflection terms (§3.7) [PROJECT CHOICE].
+    pub structure: StructuralModel,
 }
 
 impl Default for AnalysisSettings {
@@ -66,6 +69,7 @@ impl Default for AnalysisSettings {
                 .map(|s| s.to_string())
                 .collect(),
             floquet: crate::stability::TransitionSettings::default(),
+            structure: StructuralModel::default(),
         }
     }
 }
@@ -200,6 +204,8 @@ pub fn modal_model_with_parts(
     let coriolis = phi.transpose() * &asm0.g * &phi;
     let structural_mass = phi.transpose() * &asm0.m * &phi;
     let mut points = Vec::new();
+    // The modes as full-DOF vectors, for the moderate-deflection data.
+    let q_full = &asm0.recovery * &phi;
     for (x, weight) in blade.quadrature(settings.span_points_per_element) {
         let props = &blade
             .elements()
@@ -208,6 +214,12 @@ pub fn modal_model_with_parts(
             .unwrap_or(&blade.elements()[blade.elements().len() - 1])
             .props;
         let shapes = blade.field_matrix(&asm0, x) * &phi;
+        let moderate = match settings.structure {
+            StructuralModel::Linear => None,
+            StructuralModel::ModerateDeflection => {
+                Some(moderate_point(blade, &props.stiffness, &q_full, x))
+            }
+        };
         points.push(SpanPoint {
             x,
             weight,
@@ -216,6 +228,7 @@ pub fn modal_model_with_parts(
             km_diff: props.km2 * props.km2 - props.km1 * props.km1,
             builtin_pitch: blade.builtin_pitch_at(x),
             shapes,
+            moderate,
         });
     }
     let model = ModalModel {
@@ -232,6 +245,26 @@ pub fn modal_model_with_parts(
         pitch_nodes,
     };
     Ok((model, modes, parts))
+}
+
+/// The moderate-deflection data of one span point (§3.7, [`crate::response::moderate`]) for the
+/// modes `q_full` (full-DOF columns) and the section stiffness there.
+pub fn moderate_point(
+    blade: &BladeModel,
+    k_sec: &nalgebra::Matrix6<f64>,
+    q_full: &DMatrix<f64>,
+    x: f64,
+) -> ModeratePoint {
+    let strains = blade.pitch_free_strains_of(q_full, x);
+    let bending_rows = k_sec.fixed_rows::<2>(4).into_owned();
+    let moment_shapes = DMatrix::from_fn(2, q_full.ncols(), |r, j| {
+        (0..6).map(|i| bending_rows[(r, i)] * strains[(i, j)]).sum()
+    });
+    ModeratePoint {
+        moment_shapes,
+        bending: [k_sec[(4, 4)], k_sec[(4, 5)], k_sec[(5, 5)]],
+        foreshortening: blade.slope_gram(q_full, q_full, x),
+    }
 }
 
 /// The trimmed periodic response and everything derived from it.
@@ -1009,7 +1042,11 @@ pub fn run_analysis_job(
     out["stability"] = json!({
         "modes": explicit(&modes),
         "steps_per_rev": case.settings.floquet.steps_per_period,
-        "linearized_about": "trimmed periodic response; modal basis at the undeformed blade (Option B linear structure)",
+        "linearized_about": match case.settings.structure {
+            StructuralModel::Linear => "trimmed periodic response; modal basis at the undeformed blade (Option B linear structure)",
+            StructuralModel::ModerateDeflection => "trimmed periodic response, moderate-deflection terms linearized about it; modal basis at the undeformed blade",
+        },
+        "structure": case.settings.structure,
     });
     if let Some(spar) = &job.blade.spar {
         if let Ok(v) = crate::section::evaluate_json(spar, false) {

@@ -6,6 +6,8 @@
 //! * [`model`] — [`BladeModel`]: nondimensional elements (§0.2), quadrature, field recovery.
 //! * [`assembly`] — clamped root with the rotated master–slave condition (§3.5), static
 //!   condensation of the shear DOFs → [`Assembled`].
+//! * [`moderate`] — pitch-free strains and slope integrals for the moderate-deflection terms of
+//!   the response (§3.7).
 //! * [`modes`] — `K φ = ω² M φ` (§3.6), labels by kinetic-energy fractions.
 //! * [`fan`] — fan plot with MAC tracking (§3.6).
 //! * [`derivatives`] — exact dω/dK_sec (§9.2).
@@ -18,6 +20,7 @@ pub mod error;
 pub mod fan;
 pub mod job;
 pub mod model;
+pub mod moderate;
 pub mod modes;
 pub mod tangent;
 

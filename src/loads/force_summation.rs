@@ -14,7 +14,9 @@
 //! hub centre: M_hub = (M_x, M_y − e F_z, M_z + e F_y). The accelerations come from the modal
 //! equation of motion p̈ = M̄⁻¹F (the default route of §5.3), never from the second derivative of
 //! the time-element polynomials. The apparent-mass part of the aerodynamic loads, which the modal
-//! equations carry in M̄, is added back here from ẅ and φ̈.
+//! equations carry in M̄, is added back here from ẅ and φ̈. With the moderate-deflection model
+//! (§3.7) u is the total axial displacement u_e + u_fs, u_fs = −½ pᵀA p, in both the position
+//! and the acceleration (its rate carries the flap–lag Coriolis load −2m u̇_fs).
 
 use super::hub::RootLoads;
 use crate::aero::strip::apparent_mass;
@@ -49,11 +51,7 @@ pub fn root_loads_generic<T: Scalar>(
         .model
         .points
         .iter()
-        .map(|pt| {
-            let (y, ydot) = (&pt.shapes * p, &pt.shapes * pdot);
-            let aero = system.aero_loads(pt, psi, &y, &ydot);
-            PointSample { y, ydot, aero }
-        })
+        .map(|pt| system.point_sample(pt, psi, p, pdot))
         .collect();
     root_loads_with_aero(system, psi, pddot, &samples, root_offset)
 }
@@ -85,6 +83,11 @@ pub fn root_loads_with_aero<T: Scalar>(
         let q_aero = a[3] - (wdd * am.m_tw + phidd * am.m_tt);
         let m = pt.mass;
         let x = pt.x;
+        // The total axial displacement u_e + u_fs of the moderate-deflection model (§3.3).
+        let (u, ud, udd) = match &sample.foreshortening {
+            Some(fs) => (u + fs.u, ud + fs.u_dot, udd + fs.u_ddot(pddot)),
+            None => (u, ud, udd),
+        };
         let acc = [udd - vd * 2.0 - (u + x), vdd + ud * 2.0 - v, wdd];
         let f = [a[0] - acc[0] * m, a[1] - acc[1] * m, pz_aero - acc[2] * m];
         let theta1 = tc + pt.builtin_pitch + phi;

@@ -9,11 +9,13 @@
 //!   independent cross-check;
 //! * [`rotor`]: the modal reduction of the blade (§5.1) that turns the FE model and the strip
 //!   loads into a [`PeriodicSystem`];
-//! * [`pitch`]: the modal stiffness as a function of the control pitch.
+//! * [`pitch`]: the modal stiffness as a function of the control pitch;
+//! * [`moderate`]: the optional moderate-deflection (Hodges–Dowell) terms (§3.7).
 
 pub mod fet;
 pub mod fet_factor;
 pub mod harmonic;
+pub mod moderate;
 pub mod pitch;
 pub mod rotor;
 

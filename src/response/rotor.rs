@@ -19,11 +19,14 @@
 //! through S. The original forward-mode dual path over the same eleven variables is kept as
 //! [`RotorSystem::force_generic_dual_reference`] to verify them.
 //!
-//! Structural model: Option B (linear structure with explicit centrifugal tension) — the
-//! moderate-deflection terms of §3.7 are not included (uncertainty register item 9). The
-//! section mass centre is on the elastic axis (e_g = 0, the paper's case, §11.2).
+//! Structural model: Option B (linear structure with explicit centrifugal tension) by default;
+//! with `settings.structure = "moderate_deflection"` each span point also carries the
+//! second-order Hodges–Dowell terms of [`super::moderate`] (§3.7, uncertainty register item 9),
+//! added to F, its tangents, its trim tangent and the force summation. The section mass centre
+//! is on the elastic axis (e_g = 0, the paper's case, §11.2).
 
 use super::fet::{ForceEval, PeriodicSystem};
+use super::moderate::{Foreshortening, ModeratePoint, PointInput, Workspace};
 use super::pitch::PitchInterpolant;
 use crate::aero::airfoil::AirfoilSettings;
 use crate::aero::inflow::InflowField;
@@ -40,8 +43,10 @@ pub mod row {
     pub const U: usize = 0;
     pub const V: usize = 2;
     pub const V_X: usize = 3;
+    pub const V_XX: usize = 4;
     pub const W: usize = 5;
     pub const W_X: usize = 6;
+    pub const W_XX: usize = 7;
     pub const PHI: usize = 8;
     pub const COUNT: usize = 10;
 }
@@ -63,6 +68,20 @@ pub struct SpanPoint<T: Scalar = f64> {
     pub builtin_pitch: f64,
     /// Field matrix times Φ: 10 × n_m.
     pub shapes: DMatrix<T>,
+    /// The moderate-deflection data (§3.7), when the structural model includes them.
+    pub moderate: Option<ModeratePoint<T>>,
+}
+
+impl<T: Scalar> SpanPoint<T> {
+    /// The inputs of the moderate-deflection terms at control pitch θ_c.
+    fn moderate_input(&self, tc: T) -> PointInput<'_, T> {
+        PointInput {
+            shapes: &self.shapes,
+            mass: self.mass,
+            weight: self.weight,
+            theta: tc + self.builtin_pitch,
+        }
+    }
 }
 
 /// The blade in modal coordinates: everything the response needs that depends on the design
@@ -141,6 +160,8 @@ pub struct PointSample<T: Scalar = f64> {
     pub y: DVector<T>,
     pub ydot: DVector<T>,
     pub aero: [T; 4],
+    /// The foreshortening u_fs and its rates (moderate-deflection model only).
+    pub foreshortening: Option<Foreshortening<T>>,
 }
 
 /// Aerodynamic and total distributed loads at one point, frame R (nondimensional, §0.2).
@@ -306,16 +327,55 @@ impl<'a, T: Scalar> RotorSystem<'a, T> {
     ) -> DVector<T> {
         let (tc, _, _) = self.flight.control_pitch(psi);
         let mut f = -(self.model.stiffness.value(tc) * p) - &self.model.coriolis * pdot;
+        let mut ws = Workspace::new(p.len());
         for pt in &self.model.points {
             let y = &pt.shapes * p;
             let ydot = &pt.shapes * pdot;
             let aero = self.aero_loads(pt, psi, &y, &ydot);
+            let foreshortening = pt.moderate.as_ref().map(|md| {
+                let input = pt.moderate_input(tc);
+                md.add_force(&mut f, &input, p, pdot, ydot[row::V], aero[0], &mut ws)
+            });
             if let Some(out) = samples.as_deref_mut() {
-                out.push(PointSample { y, ydot, aero });
+                out.push(PointSample {
+                    y,
+                    ydot,
+                    aero,
+                    foreshortening,
+                });
             }
             Self::add_point_force(&mut f, pt, tc, aero);
         }
         f
+    }
+
+    /// One span point's [`PointSample`] at (ψ, p, ṗ) without the modal force (for force
+    /// summation at a state whose force was not evaluated here).
+    pub fn point_sample(
+        &self,
+        pt: &SpanPoint<T>,
+        psi: f64,
+        p: &DVector<T>,
+        pdot: &DVector<T>,
+    ) -> PointSample<T> {
+        let (y, ydot) = (&pt.shapes * p, &pt.shapes * pdot);
+        let aero = self.aero_loads(pt, psi, &y, &ydot);
+        let foreshortening = pt.moderate.as_ref().map(|md| {
+            let a_p = &md.foreshortening * p;
+            let a_pdot = &md.foreshortening * pdot;
+            Foreshortening {
+                u: p.dot(&a_p) * (-0.5),
+                u_dot: -p.dot(&a_pdot),
+                pdot_a_pdot: pdot.dot(&a_pdot),
+                a_p,
+            }
+        });
+        PointSample {
+            y,
+            ydot,
+            aero,
+            foreshortening,
+        }
     }
 }
 
@@ -356,6 +416,7 @@ impl RotorSystem<'_> {
         let nc = self.flight.airfoil.noncirculatory;
         let mut y = DVector::<f64>::zeros(row::COUNT);
         let mut ydot = DVector::<f64>::zeros(row::COUNT);
+        let mut ws = Workspace::new(n);
         for pt in &self.model.points {
             pt.shapes.mul_to(p, &mut y);
             pt.shapes.mul_to(pdot, &mut ydot);
@@ -394,6 +455,7 @@ impl RotorSystem<'_> {
             });
             let (dl, dlp) = (rates.map(|r| r.0), rates.map(|r| r.1));
             let weight = pt.weight;
+            let mut dpx_dx = [0.0; 6];
             for (o, &r_out) in OUT_ROWS.iter().enumerate() {
                 let per = [g(o, local::THETA), g(o, local::THETA_DOT), d_thdd[o]];
                 let mut col = [0.0; 6];
@@ -406,12 +468,26 @@ impl RotorSystem<'_> {
                 for (m, k) in [(0, 3), (1, 5)] {
                     col[k] = g(o, local::W_DOT) * dl[m] + d_updot[o] * dlp[m];
                 }
+                if o == 0 {
+                    dpx_dx = col;
+                }
                 for i in 0..n {
                     let si = pt.shapes[(r_out, i)];
                     for (k, ck) in col.iter().enumerate() {
                         out[(i, k)] += si * ck * weight;
                     }
                 }
+            }
+            if let Some(md) = &pt.moderate {
+                let dtheta = [d_theta[0][0], d_theta[0][1], d_theta[0][2]];
+                md.add_trim_tangent(
+                    &mut out,
+                    &pt.moderate_input(tc),
+                    p,
+                    &dpx_dx,
+                    dtheta,
+                    &mut ws,
+                );
             }
         }
         out
@@ -468,6 +544,9 @@ impl<T: Scalar> RotorSystem<'_, T> {
         let mut a_rate = DMatrix::<T>::zeros(rows, n);
         let mut y = DVector::<T>::zeros(row::COUNT);
         let mut ydot = DVector::<T>::zeros(row::COUNT);
+        let mut ws = Workspace::new(n);
+        let mut dpx_dp = DVector::<T>::zeros(n);
+        let mut dpx_dpdot = DVector::<T>::zeros(n);
         for (ip, pt) in self.model.points.iter().enumerate() {
             pt.shapes.mul_to(p, &mut y);
             pt.shapes.mul_to(pdot, &mut ydot);
@@ -505,6 +584,23 @@ impl<T: Scalar> RotorSystem<'_, T> {
                 let base = j * rows + 4 * ip;
                 a_disp.as_mut_slice()[base..base + 4].copy_from_slice(&ad);
                 a_rate.as_mut_slice()[base..base + 4].copy_from_slice(&ar);
+                dpx_dp[j] = ad[0];
+                dpx_dpdot[j] = ar[0];
+            }
+            if let Some(md) = &pt.moderate {
+                md.add_force_and_tangent(
+                    &mut f,
+                    &mut df_dp,
+                    &mut df_dpdot,
+                    &pt.moderate_input(tc),
+                    p,
+                    pdot,
+                    ydot[row::V],
+                    l.px,
+                    &dpx_dp,
+                    &dpx_dpdot,
+                    &mut ws,
+                );
             }
         }
         // Σ_points w S_outᵀ G S_in as one product (BLAS-like kernels for f64).
@@ -516,7 +612,9 @@ impl<T: Scalar> RotorSystem<'_, T> {
     /// The reference for [`Self::force_generic`]: the same F, ∂F/∂p, ∂F/∂ṗ with the section
     /// tangents from forward-mode duals over the eleven local kinematic variables pushed
     /// through the whole strip computation [`section_loads`]. About twice the cost; kept to
-    /// verify the hand-chained tangents (tests/force_tangent.rs) and for the benches.
+    /// verify the hand-chained tangents (tests/force_tangent.rs) and for the benches. The
+    /// linear model's terms only: the moderate-deflection terms have their own checks
+    /// (tests/moderate_deflection.rs).
     #[allow(clippy::type_complexity)]
     pub fn force_generic_dual_reference(
         &self,

@@ -24,6 +24,7 @@
 
 use crate::analysis::{AnalysisError, ModalParts};
 use crate::blade::{mode_tangents, BladeModel};
+use crate::response::moderate::ModeratePoint;
 use crate::response::rotor::{ModalModel, SpanPoint};
 use crate::scalar::lift_matrix;
 use nalgebra::{DMatrix, Matrix6};
@@ -38,6 +39,17 @@ pub struct ModalTangent {
     pub stiffness_nodes: Vec<DMatrix<f64>>,
     /// dS at each span point (same order as the model's points).
     pub shapes: Vec<DMatrix<f64>>,
+    /// d/dD of the moderate-deflection data at each span point, when the model has them.
+    pub moderate: Option<Vec<ModerateTangent>>,
+}
+
+/// d/dD of one span point's [`ModeratePoint`] (§3.7):
+/// d(K_b E₀Φ) = dK_b E₀Φ + K_b d(E₀Φ), dA = ∫(dS_v′ᵀS_v′ + S_v′ᵀdS_v′ + the same in w′).
+#[derive(Debug, Clone)]
+pub struct ModerateTangent {
+    pub moment_shapes: DMatrix<f64>,
+    pub bending: [f64; 3],
+    pub foreshortening: DMatrix<f64>,
 }
 
 /// `aᵀ B c + ...` helper: d(Φᵀ A Φ) = dΦᵀ A Φ + Φᵀ dA Φ + Φᵀ A dΦ.
@@ -81,11 +93,44 @@ impl ModalTangent {
             .iter()
             .map(|pt| blade.field_of(&dq, pt.x))
             .collect();
+        let moderate = if model.points.iter().any(|pt| pt.moderate.is_some()) {
+            let q = &asm0.recovery * phi;
+            Some(
+                model
+                    .points
+                    .iter()
+                    .map(|pt| {
+                        let e = blade.locate(pt.x).map_or(0, |(e, _)| e);
+                        let k = &blade.elements()[e].props.stiffness;
+                        let dk = &dk_sec[e];
+                        let strains = blade.pitch_free_strains_of(&q, pt.x);
+                        let dstrains = blade.pitch_free_strains_of(&dq, pt.x);
+                        let moment_shapes = DMatrix::from_fn(2, q.ncols(), |r, j| {
+                            (0..6)
+                                .map(|i| {
+                                    dk[(4 + r, i)] * strains[(i, j)]
+                                        + k[(4 + r, i)] * dstrains[(i, j)]
+                                })
+                                .sum()
+                        });
+                        ModerateTangent {
+                            moment_shapes,
+                            bending: [dk[(4, 4)], dk[(4, 5)], dk[(5, 5)]],
+                            foreshortening: blade.slope_gram(&dq, &q, pt.x)
+                                + blade.slope_gram(&q, &dq, pt.x),
+                        }
+                    })
+                    .collect(),
+            )
+        } else {
+            None
+        };
         Ok(Self {
             structural_mass,
             coriolis,
             stiffness_nodes,
             shapes,
+            moderate,
         })
     }
 
@@ -115,6 +160,22 @@ impl ModalTangent {
                     km_diff: pt.km_diff,
                     builtin_pitch: pt.builtin_pitch,
                     shapes: lift_matrix(&pt.shapes, tangent.map(|t| &t.shapes[k])),
+                    moderate: pt.moderate.as_ref().map(|md| {
+                        let dmd = tangent.and_then(|t| t.moderate.as_ref()).map(|m| &m[k]);
+                        ModeratePoint {
+                            moment_shapes: lift_matrix(
+                                &md.moment_shapes,
+                                dmd.map(|d| &d.moment_shapes),
+                            ),
+                            bending: std::array::from_fn(|i| {
+                                Dual64::new(md.bending[i], dmd.map_or(0.0, |d| d.bending[i]))
+                            }),
+                            foreshortening: lift_matrix(
+                                &md.foreshortening,
+                                dmd.map(|d| &d.foreshortening),
+                            ),
+                        }
+                    }),
                 })
                 .collect(),
         }

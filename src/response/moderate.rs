@@ -1,0 +1,341 @@
+//! Moderate-deflection (Hodges–Dowell) terms of the modal equations (PHYSICS.md §3.7, §3.3
+//! Option A, in its elastic-axial-variable form).
+//!
+//! The linear model ([`super::rotor`]) is Option B: K̄(θ_c) holds the linear structure at the
+//! control pitch and the centrifugal tension T₀ = ∫ m x dx. With
+//! `settings.structure = "moderate_deflection"` [PROJECT CHOICE] the modal force gains, at each
+//! span point (weight w, section pitch θ = θ_c + θ_b), the second-order terms of the two
+//! sources §3.7 names:
+//!
+//! **Bending with the elastic twist inside the curvatures.** θ₁ = θ + φ in e5, e6 of §0.4, so
+//! U_e = ∫ ½ eᵀ K_sec e gains, to third order in the deflections, ΔU = φ (−M_f κ_b + M_l κ_a) with
+//!
+//! ```text
+//! κ_a = w″cosθ − v″sinθ,   κ_b = v″cosθ + w″sinθ       (the linear curvatures' bending parts)
+//! M_f = K_sec[5,:] e_lin,  M_l = K_sec[6,:] e_lin       (linear moment resultants, shear included)
+//! F −= w ∇_p ΔU                                         (exact gradient; ∇²ΔU for the tangent)
+//! ```
+//!
+//! ∂ΔU/∂φ = −(M_f κ_b − M_l κ_a) ≈ −(EI_f − EI_l) κ_f κ_l is the classical bending–torsion
+//! coupling moment of HD74; the other parts of ∇ΔU are its flap and lag counterparts.
+//!
+//! **Axial loads acting through the total axial displacement** u = u_e + u_fs,
+//! u_fs = −½ pᵀA(x)p ([`crate::blade::moderate`]), δu = δu_e − (A p)ᵀδp:
+//!
+//! ```text
+//! F += w [ −(p_x + 2m v̇) A p        tension of the axial aerodynamic and Coriolis loads
+//!          + 2m (pᵀA ṗ) S_vᵀ          lag Coriolis load −2m u̇_fs (the flap–lag Coriolis coupling)
+//!          + m u_fs S_uᵀ ]            centrifugal load on the foreshortening, axial equation
+//! ```
+//!
+//! The tension of the centrifugal load m x is K̄'s T₀ already, and its virtual work on δu_e is
+//! the linear load; these two are not added again (§3.3: include them once). The Coriolis pair
+//! is gyroscopic: ṗᵀ(−2m v̇ A p + 2m (pᵀAṗ) S_vᵀ) = 0 exactly, as the test checks.
+//!
+//! Ordering (deflections ε, u_e ε²): terms of the equations up to second order are kept. The
+//! third-order tension parts m(u_e + u_fs) and −m ü, the fourth-order ½ΔeᵀK_secΔe, the φ′γ parts
+//! of θ₁′γ and the trapeze term are dropped (§3.7 calls the last two optional, each below about
+//! 1 %). The hub loads' force summation ([`crate::loads::force_summation`]) takes u_fs, u̇_fs
+//! and ü_fs into the section position and acceleration.
+
+use crate::scalar::Scalar;
+use nalgebra::{DMatrix, DVector};
+use serde::{Deserialize, Serialize};
+
+use super::rotor::row;
+
+/// Which structural model the response uses (§3.3, §3.7) [PROJECT CHOICE].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StructuralModel {
+    /// Option B: linear structure with the explicit centrifugal tension (the default until the
+    /// moderate-deflection model has been verified against the paper's trends).
+    #[default]
+    Linear,
+    /// Option A: the linear structure plus the second-order terms of the module docs.
+    ModerateDeflection,
+}
+
+/// The design-dependent data of the moderate-deflection terms at one span point.
+#[derive(Debug, Clone)]
+pub struct ModeratePoint<T: Scalar = f64> {
+    /// Pitch-free parts of the moment resultants per modal coordinate (2 × n):
+    /// rows K_sec[5,:]·E₀Φ and K_sec[6,:]·E₀Φ ([`crate::blade::BladeModel::pitch_free_strains_of`]).
+    pub moment_shapes: DMatrix<T>,
+    /// (K55, K56, K66), the bending block of K_sec at the point.
+    pub bending: [T; 3],
+    /// The foreshortening matrix A(x) in modal coordinates (n × n, symmetric).
+    pub foreshortening: DMatrix<T>,
+}
+
+/// The foreshortening of one point at one state, for the force summation.
+#[derive(Debug, Clone)]
+pub struct Foreshortening<T: Scalar = f64> {
+    /// u_fs = −½ pᵀA p.
+    pub u: T,
+    /// u̇_fs = −pᵀA ṗ.
+    pub u_dot: T,
+    /// ṗᵀA ṗ, so that ü_fs = −(ṗᵀA ṗ + (A p)ᵀ p̈).
+    pub pdot_a_pdot: T,
+    /// A p.
+    pub a_p: DVector<T>,
+}
+
+impl<T: Scalar> Foreshortening<T> {
+    /// ü_fs for the modal accelerations p̈.
+    pub fn u_ddot(&self, pddot: &DVector<T>) -> T {
+        -(self.pdot_a_pdot + self.a_p.dot(pddot))
+    }
+}
+
+/// Reusable n-vectors of one force evaluation (no allocation per span point).
+#[derive(Debug, Clone)]
+pub struct Workspace<T: Scalar = f64> {
+    ka: DVector<T>,
+    kb: DVector<T>,
+    r5: DVector<T>,
+    r6: DVector<T>,
+    x: DVector<T>,
+    a_p: DVector<T>,
+    a_pdot: DVector<T>,
+    s_phi: DVector<T>,
+    s_v: DVector<T>,
+    s_u: DVector<T>,
+}
+
+impl<T: Scalar> Workspace<T> {
+    pub fn new(n: usize) -> Self {
+        let z = DVector::<T>::zeros(n);
+        Self {
+            ka: z.clone(),
+            kb: z.clone(),
+            r5: z.clone(),
+            r6: z.clone(),
+            x: z.clone(),
+            a_p: z.clone(),
+            a_pdot: z.clone(),
+            s_phi: z.clone(),
+            s_v: z.clone(),
+            s_u: z,
+        }
+    }
+}
+
+/// The scalars of one point at one state (the vectors are in the [`Workspace`]).
+#[derive(Debug, Clone, Copy)]
+struct PointScalars<T> {
+    phi: T,
+    kappa_a: T,
+    kappa_b: T,
+    m_f: T,
+    m_l: T,
+    /// h = −M_f κ_b + M_l κ_a, so that ΔU = φ h.
+    h: T,
+}
+
+/// One span point's inputs: its field matrix (10 × n), mass, weight and section pitch.
+#[derive(Debug, Clone, Copy)]
+pub struct PointInput<'a, T: Scalar> {
+    pub shapes: &'a DMatrix<T>,
+    pub mass: f64,
+    pub weight: f64,
+    /// θ = θ_c + θ_b at the point.
+    pub theta: T,
+}
+
+/// u += a·vᵀ-style rank-1 update: m[(i, j)] += s · a_i · b_j.
+fn rank1<T: Scalar>(m: &mut DMatrix<T>, s: T, a: &DVector<T>, b: &DVector<T>) {
+    let n = a.len();
+    for j in 0..n {
+        let sb = s * b[j];
+        let col = &mut m.as_mut_slice()[j * n..(j + 1) * n];
+        for (c, &ai) in col.iter_mut().zip(a.iter()) {
+            *c += ai * sb;
+        }
+    }
+}
+
+impl<T: Scalar> ModeratePoint<T> {
+    /// The pitch-dependent vectors and the scalars of the point at (p, ṗ).
+    fn prepare(
+        &self,
+        input: &PointInput<'_, T>,
+        p: &DVector<T>,
+        pdot: &DVector<T>,
+        ws: &mut Workspace<T>,
+    ) -> PointScalars<T> {
+        let sh = input.shapes;
+        let (s, c) = input.theta.sin_cos();
+        let [k55, k56, k66] = self.bending;
+        for i in 0..p.len() {
+            let (v2, w2) = (sh[(row::V_XX, i)], sh[(row::W_XX, i)]);
+            let ka = w2 * c - v2 * s;
+            let kb = v2 * c + w2 * s;
+            ws.ka[i] = ka;
+            ws.kb[i] = kb;
+            ws.r5[i] = self.moment_shapes[(0, i)] + ka * k55 + kb * k56;
+            ws.r6[i] = self.moment_shapes[(1, i)] + ka * k56 + kb * k66;
+        }
+        self.foreshortening.mul_to(p, &mut ws.a_p);
+        self.foreshortening.mul_to(pdot, &mut ws.a_pdot);
+        let phi = sh.row(row::PHI).transpose().dot(p);
+        let (kappa_a, kappa_b) = (ws.ka.dot(p), ws.kb.dot(p));
+        let (m_f, m_l) = (ws.r5.dot(p), ws.r6.dot(p));
+        // X = ∇h = −κ_b R5 − M_f kb + κ_a R6 + M_l ka.
+        for i in 0..p.len() {
+            ws.x[i] = -(kappa_b * ws.r5[i]) - m_f * ws.kb[i] + kappa_a * ws.r6[i] + m_l * ws.ka[i];
+        }
+        PointScalars {
+            phi,
+            kappa_a,
+            kappa_b,
+            m_f,
+            m_l,
+            h: -(m_f * kappa_b) + m_l * kappa_a,
+        }
+    }
+
+    /// ΔU = φ h at the point (per unit length), for the energy checks.
+    pub fn energy(&self, input: &PointInput<'_, T>, p: &DVector<T>, ws: &mut Workspace<T>) -> T {
+        let zero = DVector::zeros(p.len());
+        let sc = self.prepare(input, p, &zero, ws);
+        sc.phi * sc.h
+    }
+
+    /// F += the point's moderate-deflection terms (module docs) at (p, ṗ); `p_x` is the axial
+    /// aerodynamic load there. Returns the foreshortening for the force summation.
+    #[allow(clippy::too_many_arguments)]
+    pub fn add_force(
+        &self,
+        f: &mut DVector<T>,
+        input: &PointInput<'_, T>,
+        p: &DVector<T>,
+        pdot: &DVector<T>,
+        v_dot: T,
+        p_x: T,
+        ws: &mut Workspace<T>,
+    ) -> Foreshortening<T> {
+        let sc = self.prepare(input, p, pdot, ws);
+        let (w, m) = (input.weight, input.mass);
+        let sh = input.shapes;
+        let u_fs = p.dot(&ws.a_p) * (-0.5);
+        let u_fs_dot = -p.dot(&ws.a_pdot);
+        let tension = (p_x + v_dot * (2.0 * m)) * w;
+        let lag = u_fs_dot * (-2.0 * m * w);
+        let axial = u_fs * (m * w);
+        let (h_w, phi_w) = (sc.h * w, sc.phi * w);
+        for i in 0..f.len() {
+            f[i] += -(h_w * sh[(row::PHI, i)]) - phi_w * ws.x[i] - tension * ws.a_p[i]
+                + lag * sh[(row::V, i)]
+                + axial * sh[(row::U, i)];
+        }
+        Foreshortening {
+            u: u_fs,
+            u_dot: u_fs_dot,
+            pdot_a_pdot: pdot.dot(&ws.a_pdot),
+            a_p: ws.a_p.clone(),
+        }
+    }
+
+    /// [`Self::add_force`] with its tangents: `dpx_dp`, `dpx_dpdot` are w·∂p_x/∂p and
+    /// w·∂p_x/∂ṗ (the weighted axial-load gradients the strip tangent already gives).
+    #[allow(clippy::too_many_arguments)]
+    pub fn add_force_and_tangent(
+        &self,
+        f: &mut DVector<T>,
+        df_dp: &mut DMatrix<T>,
+        df_dpdot: &mut DMatrix<T>,
+        input: &PointInput<'_, T>,
+        p: &DVector<T>,
+        pdot: &DVector<T>,
+        v_dot: T,
+        p_x: T,
+        dpx_dp: &DVector<T>,
+        dpx_dpdot: &DVector<T>,
+        ws: &mut Workspace<T>,
+    ) {
+        self.add_force(f, input, p, pdot, v_dot, p_x, ws);
+        // ws still holds this point's vectors; sc is recomputed cheaply from them.
+        let sh = input.shapes;
+        let (w, m) = (input.weight, input.mass);
+        let phi = sh.row(row::PHI).transpose().dot(p);
+        for i in 0..p.len() {
+            ws.s_phi[i] = sh[(row::PHI, i)];
+            ws.s_v[i] = sh[(row::V, i)];
+            ws.s_u[i] = sh[(row::U, i)];
+        }
+        let neg_w = T::from(-w);
+        // −w ∇²ΔU = −w [S_φ Xᵀ + X S_φᵀ + φ(−R5 kbᵀ − kb R5ᵀ + R6 kaᵀ + ka R6ᵀ)].
+        rank1(df_dp, neg_w, &ws.s_phi, &ws.x);
+        rank1(df_dp, neg_w, &ws.x, &ws.s_phi);
+        let pw = phi * w;
+        rank1(df_dp, pw, &ws.r5, &ws.kb);
+        rank1(df_dp, pw, &ws.kb, &ws.r5);
+        rank1(df_dp, -pw, &ws.r6, &ws.ka);
+        rank1(df_dp, -pw, &ws.ka, &ws.r6);
+        // Tension: −A p ⊗ w∂p_x/∂p − w (p_x + 2m v̇) A;  ∂/∂ṗ: −A p ⊗ (w∂p_x/∂ṗ + 2m w S_v).
+        rank1(df_dp, T::from(-1.0), &ws.a_p, dpx_dp);
+        let tension = (p_x + v_dot * (2.0 * m)) * w;
+        for (d, &a) in df_dp.iter_mut().zip(self.foreshortening.iter()) {
+            *d -= a * tension;
+        }
+        rank1(df_dpdot, T::from(-1.0), &ws.a_p, dpx_dpdot);
+        let two_mw = T::from(2.0 * m * w);
+        rank1(df_dpdot, -two_mw, &ws.a_p, &ws.s_v);
+        // Lag Coriolis 2m w (pᵀAṗ) S_v: ∂/∂p = 2m w S_v (Aṗ)ᵀ, ∂/∂ṗ = 2m w S_v (A p)ᵀ.
+        rank1(df_dp, two_mw, &ws.s_v, &ws.a_pdot);
+        rank1(df_dpdot, two_mw, &ws.s_v, &ws.a_p);
+        // Axial m w u_fs S_u: ∂/∂p = −m w S_u (A p)ᵀ.
+        rank1(df_dp, T::from(-m * w), &ws.s_u, &ws.a_p);
+    }
+}
+
+impl ModeratePoint<f64> {
+    /// ∂F/∂θ_c of the point's terms at (p, ṗ) (the section pitch θ = θ_c + θ_b), with
+    /// `dpx_dx` the point's ∂p_x/∂x_k (unweighted): out[:, k] += −w ∂p_x/∂x_k A p for every k,
+    /// and out[:, k] += dθ_c/dx_k · (−w ∂∇ΔU/∂θ) for the three controls (`dtheta`).
+    pub fn add_trim_tangent(
+        &self,
+        out: &mut DMatrix<f64>,
+        input: &PointInput<'_, f64>,
+        p: &DVector<f64>,
+        dpx_dx: &[f64; 6],
+        dtheta: [f64; 3],
+        ws: &mut Workspace<f64>,
+    ) {
+        let zero = DVector::zeros(p.len());
+        let sc = self.prepare(input, p, &zero, ws);
+        let w = input.weight;
+        let sh = input.shapes;
+        let [k55, k56, k66] = self.bending;
+        let n = p.len();
+        // θ-derivatives: ka′ = −kb, kb′ = ka, R5′ = −K55 kb + K56 ka, R6′ = −K56 kb + K66 ka,
+        // κ_a′ = −κ_b, κ_b′ = κ_a.
+        let r5p = |i: usize| -k55 * ws.kb[i] + k56 * ws.ka[i];
+        let r6p = |i: usize| -k56 * ws.kb[i] + k66 * ws.ka[i];
+        let mf_p: f64 = (0..n).map(|i| r5p(i) * p[i]).sum();
+        let ml_p: f64 = (0..n).map(|i| r6p(i) * p[i]).sum();
+        let (ka_s, kb_s) = (sc.kappa_a, sc.kappa_b);
+        let (mf, ml) = (sc.m_f, sc.m_l);
+        // h = −M_f κ_b + M_l κ_a.
+        let h_p = -mf_p * kb_s - mf * ka_s + ml_p * ka_s - ml * kb_s;
+        for i in 0..n {
+            // X = −κ_b R5 − M_f kb + κ_a R6 + M_l ka, differentiated term by term.
+            let x_p = -ka_s * ws.r5[i]
+                - kb_s * r5p(i)
+                - mf_p * ws.kb[i]
+                - mf * ws.ka[i]
+                - kb_s * ws.r6[i]
+                + ka_s * r6p(i)
+                + ml_p * ws.ka[i]
+                - ml * ws.kb[i];
+            let d_force = -w * (h_p * sh[(row::PHI, i)] + sc.phi * x_p);
+            for (k, &dk) in dtheta.iter().enumerate() {
+                out[(i, k)] += d_force * dk;
+            }
+            for (k, &dp) in dpx_dx.iter().enumerate() {
+                out[(i, k)] -= w * dp * ws.a_p[i];
+            }
+        }
+    }
+}
