@@ -9,7 +9,8 @@
 //! for the value and the ε parts (the directional derivatives of the tangents the Floquet
 //! sensitivities rely on).
 //!
-//! States: the paper's case (examples/optimization_uncoupled.json, 8 modes, 20 span points) at
+//! States: the paper's case (examples/optimization_uncoupled.json, 8 modes, 20 span points, the
+//! linear structure whose terms the reference covers) at
 //! μ = 0.3, 0.4, 0.5 with random p, ṗ of ±0.05 at 48 azimuths plus the azimuths where a span
 //! point has U_T ≈ 0 (ψ = asin(−x/μ), reverse flow inboard around ψ = 270°), and the airfoil
 //! and strip options toggled (noncirculatory, reverse flow, radial drag, compressibility). The
@@ -67,6 +68,9 @@ fn job() -> Value {
         o.remove(k);
     }
     o.insert("kind".into(), json!("analysis"));
+    // The dual reference is the linear model's (the moderate-deflection terms are checked
+    // against central differences in tests/moderate_deflection.rs).
+    o.insert("settings".into(), json!({"structure": "linear"}));
     v
 }
 

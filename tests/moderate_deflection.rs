@@ -482,3 +482,29 @@ fn model_of_blade(
     let (model, _, parts) = modal_model_with_parts(blade, settings).unwrap();
     (model, parts)
 }
+
+#[test]
+fn unknown_structure_is_rejected_with_its_path() {
+    let mut doc: Value =
+        serde_json::from_str(include_str!("../examples/analysis_paper.json")).unwrap();
+    doc["settings"] = json!({"structure": "geometrically_exact"});
+    let err = rotoropt::job::run(&doc, None, &mut rotoropt::job::NullObserver).unwrap_err();
+    let text = format!("{err:?}");
+    assert!(
+        text.contains("settings") && text.contains("structure"),
+        "{text}"
+    );
+}
+
+#[test]
+fn the_default_structure_is_moderate_deflection() {
+    // The paper's analysis has the moderate-deflection terms (PHYSICS.md uncertainty register
+    // item 9); the linear model is a switch.
+    let (_, case, _) = case_from_job(
+        &serde_json::from_str::<Value>(include_str!("../examples/analysis_paper.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(case.settings.structure, StructuralModel::ModerateDeflection);
+    let (model, _) = model_of(&case);
+    assert!(model.points.iter().all(|pt| pt.moderate.is_some()));
+}

@@ -48,11 +48,13 @@ use super::rotor::row;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum StructuralModel {
-    /// Option B: linear structure with the explicit centrifugal tension (the default until the
-    /// moderate-deflection model has been verified against the paper's trends).
-    #[default]
+    /// Option B: linear structure with the explicit centrifugal tension.
     Linear,
-    /// Option A: the linear structure plus the second-order terms of the module docs.
+    /// Option A: the linear structure plus the second-order terms of the module docs (the
+    /// default: the paper's UMARC-type analysis has them, and with them the θ₁ sweeps follow
+    /// the paper's Figs 6–8 and 10 under one reading of the coupling signs,
+    /// docs/forward_flight.md).
+    #[default]
     ModerateDeflection,
 }
 
