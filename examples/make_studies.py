@@ -13,7 +13,7 @@ import subprocess
 import sys
 
 ROTOROPT = sys.argv[1] if len(sys.argv) > 1 else "target/release/rotoropt"
-UNCOUPLED_OPTIMUM = {"theta1": -1.0, "theta2": 47.0, "theta3": 40.0}
+UNCOUPLED_OPTIMUM = {"theta1": -33.0, "theta2": 90.0, "theta3": 20.0}
 # The 3 % margin (PHYSICS.md §11.4): the project default reads it as a decay rate σ ≤ −0.03;
 # the alternative reading (the paper's exponent doubled, §8.3) is σ ≤ −0.015.
 MARGIN = {"modes": ["1L"], "margin": {"reading": "decay_rate", "sigma_max": -0.03}}
