@@ -13,13 +13,14 @@
 //!   central differences.
 //! - `gradient/central_differences`: 2 × 3 complete analyses (section → modal model → trim →
 //!   stability), the alternative the exact gradient replaces, measured in the same run.
-//! - `trimmed_response_cost/ntN_modesM`: the cost table over N_t = 2, 4, 8 and 5, 8 modes.
+//! - `trimmed_response_cost/ntN_modesM`: the cost table over N_t = 2, 4, 8 and 5, 8, 12 modes.
 //! - `optimization/uncoupled_study`: the complete `optimization` job of
 //!   examples/optimization_uncoupled.json (target ≤ 2 s).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use rotoropt::analysis::{
     modal_model_with_parts, stability, trimmed_response, trimmed_response_from, TrimStart,
+    PAPER_TRIM_MODES,
 };
 use rotoropt::sensitivity::analysis_sensitivities;
 use rotoropt::spec::analysis::case_from_job;
@@ -126,9 +127,15 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("trimmed_response_cost");
     g.sample_size(10);
     for nt in [2usize, 4, 8] {
-        for n_modes in [5usize, 8] {
+        for n_modes in [5usize, 8, 12] {
             let mut doc = analysis_job(theta);
             doc["discretization"]["time_elements"] = json!(nt);
+            if n_modes > PAPER_TRIM_MODES.len() {
+                // The paper's eight and the next four of the fan plot.
+                let mut names: Vec<&str> = PAPER_TRIM_MODES.to_vec();
+                names.extend(["3L", "4F", "5F", "3T"]);
+                doc["settings"]["trim_modes"] = json!(names);
+            }
             doc["discretization"]["trim_modes"] = json!(n_modes);
             let (_, case, _) = case_from_job(&doc).unwrap();
             let (model, _, _) = modal_model_with_parts(&case.blade, &case.settings).unwrap();

@@ -11,6 +11,8 @@
 //! - `trimmed_response`: the whole cold-start coupled trim, for reference.
 //! - `hub_loads`: root loads by force summation at the 64 azimuth samples, p̈ = M̄⁻¹F, and the
 //!   fixed-frame harmonics (`analysis::hub_loads_of`, the trim residual's cost).
+//! - `*_linear`: force and trimmed response with the linear structure instead of the default
+//!   moderate-deflection terms (their cost).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use rotoropt::analysis::{
@@ -19,6 +21,7 @@ use rotoropt::analysis::{
 use rotoropt::linalg::DenseLu;
 use rotoropt::response::fet::{residual, PeriodicSystem};
 use rotoropt::response::fet_factor::FetFactor;
+use rotoropt::response::moderate::StructuralModel;
 use rotoropt::response::rotor::RotorSystem;
 use rotoropt::spec::analysis::case_from_job;
 mod common;
@@ -65,6 +68,23 @@ fn bench(c: &mut Criterion) {
     });
     g.bench_function("hub_loads", |b| {
         b.iter(|| hub_loads_of(&case, &system, black_box(&trimmed.response)).unwrap())
+    });
+
+    // The same pieces with the linear structure (`settings.structure = "linear"`): what the
+    // moderate-deflection terms cost.
+    let mut linear_case = case.clone();
+    linear_case.settings.structure = StructuralModel::Linear;
+    let (linear_model, _, _) =
+        modal_model_with_parts(&linear_case.blade, &linear_case.settings).unwrap();
+    let linear_system = RotorSystem::new(&linear_model, &flight);
+    g.bench_function("force_value_linear", |b| {
+        b.iter(|| linear_system.force_value(black_box(psi), &p, &pd))
+    });
+    g.bench_function("force_tangent_linear", |b| {
+        b.iter(|| PeriodicSystem::force(&linear_system, black_box(psi), &p, &pd))
+    });
+    g.bench_function("trimmed_response_linear", |b| {
+        b.iter(|| trimmed_response(black_box(&linear_case), &linear_model).unwrap())
     });
     g.finish();
 }

@@ -103,12 +103,30 @@ pub struct Workspace<T: Scalar = f64> {
     s_phi: DVector<T>,
     s_v: DVector<T>,
     s_u: DVector<T>,
+    /// The tangents' low-rank factors of every span point, ∂F/∂p += L_p R_p and
+    /// ∂F/∂ṗ += L_v R_v ([`P_RANK`], [`V_RANK`] columns per point), applied as one product each
+    /// by [`Self::finish_tangents`] instead of eleven rank-one updates per point.
+    l_p: DMatrix<T>,
+    r_p: DMatrix<T>,
+    l_v: DMatrix<T>,
+    r_v: DMatrix<T>,
 }
 
+/// Rank of one point's ∂F/∂p factor (module docs: the Hessian of ΔU, the tension, the lag
+/// Coriolis and the axial terms), and of its ∂F/∂ṗ factor.
+const P_RANK: usize = 9;
+const V_RANK: usize = 3;
+
 impl<T: Scalar> Workspace<T> {
-    pub fn new(n: usize) -> Self {
+    /// Buffers for n modes and the tangent factors of `points` span points (0 if only forces
+    /// are evaluated).
+    pub fn new(n: usize, points: usize) -> Self {
         let z = DVector::<T>::zeros(n);
         Self {
+            l_p: DMatrix::zeros(n, P_RANK * points),
+            r_p: DMatrix::zeros(P_RANK * points, n),
+            l_v: DMatrix::zeros(n, V_RANK * points),
+            r_v: DMatrix::zeros(V_RANK * points, n),
             ka: z.clone(),
             kb: z.clone(),
             r5: z.clone(),
@@ -120,6 +138,12 @@ impl<T: Scalar> Workspace<T> {
             s_v: z.clone(),
             s_u: z,
         }
+    }
+
+    /// ∂F/∂p += L_p R_p and ∂F/∂ṗ += L_v R_v over every point's factors.
+    pub fn finish_tangents(&self, df_dp: &mut DMatrix<T>, df_dpdot: &mut DMatrix<T>) {
+        T::gemm_acc(df_dp, &self.l_p, &self.r_p);
+        T::gemm_acc(df_dpdot, &self.l_v, &self.r_v);
     }
 }
 
@@ -145,15 +169,32 @@ pub struct PointInput<'a, T: Scalar> {
     pub theta: T,
 }
 
-/// u += a·vᵀ-style rank-1 update: m[(i, j)] += s · a_i · b_j.
-fn rank1<T: Scalar>(m: &mut DMatrix<T>, s: T, a: &DVector<T>, b: &DVector<T>) {
+/// Σ_i shapes[(r, i)] p_i without forming the row.
+#[inline]
+fn row_dot<T: Scalar>(shapes: &DMatrix<T>, r: usize, p: &DVector<T>) -> T {
+    let mut acc = T::zero();
+    for (i, &pi) in p.as_slice().iter().enumerate() {
+        acc += shapes[(r, i)] * pi;
+    }
+    acc
+}
+
+/// Column `c` of `l` := a and row `c` of `r` := s·b (one rank-one term of a factor pair).
+#[inline]
+fn set_term<T: Scalar>(
+    l: &mut DMatrix<T>,
+    r: &mut DMatrix<T>,
+    c: usize,
+    a: &DVector<T>,
+    s: T,
+    b: &DVector<T>,
+) {
     let n = a.len();
-    for j in 0..n {
-        let sb = s * b[j];
-        let col = &mut m.as_mut_slice()[j * n..(j + 1) * n];
-        for (c, &ai) in col.iter_mut().zip(a.iter()) {
-            *c += ai * sb;
-        }
+    l.as_mut_slice()[c * n..(c + 1) * n].copy_from_slice(a.as_slice());
+    let k = r.nrows();
+    let rs = r.as_mut_slice();
+    for (j, &bj) in b.as_slice().iter().enumerate() {
+        rs[j * k + c] = s * bj;
     }
 }
 
@@ -180,7 +221,7 @@ impl<T: Scalar> ModeratePoint<T> {
         }
         self.foreshortening.mul_to(p, &mut ws.a_p);
         self.foreshortening.mul_to(pdot, &mut ws.a_pdot);
-        let phi = sh.row(row::PHI).transpose().dot(p);
+        let phi = row_dot(sh, row::PHI, p);
         let (kappa_a, kappa_b) = (ws.ka.dot(p), ws.kb.dot(p));
         let (m_f, m_l) = (ws.r5.dot(p), ws.r6.dot(p));
         // X = ∇h = −κ_b R5 − M_f kb + κ_a R6 + M_l ka.
@@ -205,7 +246,8 @@ impl<T: Scalar> ModeratePoint<T> {
     }
 
     /// F += the point's moderate-deflection terms (module docs) at (p, ṗ); `p_x` is the axial
-    /// aerodynamic load there. Returns the foreshortening for the force summation.
+    /// aerodynamic load there. [`Self::foreshortening_of`] then gives this state's
+    /// foreshortening for the force summation.
     #[allow(clippy::too_many_arguments)]
     pub fn add_force(
         &self,
@@ -216,7 +258,7 @@ impl<T: Scalar> ModeratePoint<T> {
         v_dot: T,
         p_x: T,
         ws: &mut Workspace<T>,
-    ) -> Foreshortening<T> {
+    ) {
         let sc = self.prepare(input, p, pdot, ws);
         let (w, m) = (input.weight, input.mass);
         let sh = input.shapes;
@@ -231,22 +273,32 @@ impl<T: Scalar> ModeratePoint<T> {
                 + lag * sh[(row::V, i)]
                 + axial * sh[(row::U, i)];
         }
+    }
+
+    /// The foreshortening at the state of the last [`Self::add_force`] with this `ws`.
+    pub fn foreshortening_of(
+        &self,
+        p: &DVector<T>,
+        pdot: &DVector<T>,
+        ws: &Workspace<T>,
+    ) -> Foreshortening<T> {
         Foreshortening {
-            u: u_fs,
-            u_dot: u_fs_dot,
+            u: p.dot(&ws.a_p) * (-0.5),
+            u_dot: -p.dot(&ws.a_pdot),
             pdot_a_pdot: pdot.dot(&ws.a_pdot),
             a_p: ws.a_p.clone(),
         }
     }
 
-    /// [`Self::add_force`] with its tangents: `dpx_dp`, `dpx_dpdot` are w·∂p_x/∂p and
-    /// w·∂p_x/∂ṗ (the weighted axial-load gradients the strip tangent already gives).
+    /// [`Self::add_force`] and the point's tangent factors in slot `slot` of `ws`
+    /// ([`Self::add_tangent`]); `dpx_dp`, `dpx_dpdot` are w·∂p_x/∂p and w·∂p_x/∂ṗ (the
+    /// weighted axial-load gradients the strip tangent already gives).
     #[allow(clippy::too_many_arguments)]
     pub fn add_force_and_tangent(
         &self,
         f: &mut DVector<T>,
         df_dp: &mut DMatrix<T>,
-        df_dpdot: &mut DMatrix<T>,
+        slot: usize,
         input: &PointInput<'_, T>,
         p: &DVector<T>,
         pdot: &DVector<T>,
@@ -257,38 +309,95 @@ impl<T: Scalar> ModeratePoint<T> {
         ws: &mut Workspace<T>,
     ) {
         self.add_force(f, input, p, pdot, v_dot, p_x, ws);
-        // ws still holds this point's vectors; sc is recomputed cheaply from them.
+        self.prepared_tangent(df_dp, slot, input, p, v_dot, p_x, dpx_dp, dpx_dpdot, ws);
+    }
+
+    /// The tangents of the point's terms alone (no F): the full-rank tension part is added to
+    /// `df_dp` here, the low-rank rest goes to slot `slot` of `ws`, and
+    /// [`Workspace::finish_tangents`] adds every point's factors at the end. Arguments as
+    /// [`Self::add_force_and_tangent`].
+    #[allow(clippy::too_many_arguments)]
+    pub fn add_tangent(
+        &self,
+        df_dp: &mut DMatrix<T>,
+        slot: usize,
+        input: &PointInput<'_, T>,
+        p: &DVector<T>,
+        pdot: &DVector<T>,
+        v_dot: T,
+        p_x: T,
+        dpx_dp: &DVector<T>,
+        dpx_dpdot: &DVector<T>,
+        ws: &mut Workspace<T>,
+    ) {
+        self.prepare(input, p, pdot, ws);
+        self.prepared_tangent(df_dp, slot, input, p, v_dot, p_x, dpx_dp, dpx_dpdot, ws);
+    }
+
+    /// The tangent part, with `ws` holding this point's [`Self::prepare`]d vectors.
+    #[allow(clippy::too_many_arguments)]
+    fn prepared_tangent(
+        &self,
+        df_dp: &mut DMatrix<T>,
+        slot: usize,
+        input: &PointInput<'_, T>,
+        p: &DVector<T>,
+        v_dot: T,
+        p_x: T,
+        dpx_dp: &DVector<T>,
+        dpx_dpdot: &DVector<T>,
+        ws: &mut Workspace<T>,
+    ) {
         let sh = input.shapes;
         let (w, m) = (input.weight, input.mass);
-        let phi = sh.row(row::PHI).transpose().dot(p);
+        let phi = row_dot(sh, row::PHI, p);
         for i in 0..p.len() {
             ws.s_phi[i] = sh[(row::PHI, i)];
             ws.s_v[i] = sh[(row::V, i)];
             ws.s_u[i] = sh[(row::U, i)];
         }
-        let neg_w = T::from(-w);
-        // −w ∇²ΔU = −w [S_φ Xᵀ + X S_φᵀ + φ(−R5 kbᵀ − kb R5ᵀ + R6 kaᵀ + ka R6ᵀ)].
-        rank1(df_dp, neg_w, &ws.s_phi, &ws.x);
-        rank1(df_dp, neg_w, &ws.x, &ws.s_phi);
-        let pw = phi * w;
-        rank1(df_dp, pw, &ws.r5, &ws.kb);
-        rank1(df_dp, pw, &ws.kb, &ws.r5);
-        rank1(df_dp, -pw, &ws.r6, &ws.ka);
-        rank1(df_dp, -pw, &ws.ka, &ws.r6);
-        // Tension: −A p ⊗ w∂p_x/∂p − w (p_x + 2m v̇) A;  ∂/∂ṗ: −A p ⊗ (w∂p_x/∂ṗ + 2m w S_v).
-        rank1(df_dp, T::from(-1.0), &ws.a_p, dpx_dp);
+        // The tension of the axial loads, −w (p_x + 2m v̇) A: full rank, added directly.
         let tension = (p_x + v_dot * (2.0 * m)) * w;
         for (d, &a) in df_dp.iter_mut().zip(self.foreshortening.iter()) {
             *d -= a * tension;
         }
-        rank1(df_dpdot, T::from(-1.0), &ws.a_p, dpx_dpdot);
+        let neg_w = T::from(-w);
+        let pw = phi * w;
         let two_mw = T::from(2.0 * m * w);
-        rank1(df_dpdot, -two_mw, &ws.a_p, &ws.s_v);
-        // Lag Coriolis 2m w (pᵀAṗ) S_v: ∂/∂p = 2m w S_v (Aṗ)ᵀ, ∂/∂ṗ = 2m w S_v (A p)ᵀ.
-        rank1(df_dp, two_mw, &ws.s_v, &ws.a_pdot);
-        rank1(df_dpdot, two_mw, &ws.s_v, &ws.a_p);
-        // Axial m w u_fs S_u: ∂/∂p = −m w S_u (A p)ᵀ.
-        rank1(df_dp, T::from(-m * w), &ws.s_u, &ws.a_p);
+        let Workspace {
+            ka,
+            kb,
+            r5,
+            r6,
+            x,
+            a_p,
+            a_pdot,
+            s_phi,
+            s_v,
+            s_u,
+            l_p,
+            r_p,
+            l_v,
+            r_v,
+        } = ws;
+        let c = P_RANK * slot;
+        // −w ∇²ΔU = −w [S_φ Xᵀ + X S_φᵀ + φ(−R5 kbᵀ − kb R5ᵀ + R6 kaᵀ + ka R6ᵀ)].
+        set_term(l_p, r_p, c, s_phi, neg_w, x);
+        set_term(l_p, r_p, c + 1, x, neg_w, s_phi);
+        set_term(l_p, r_p, c + 2, r5, pw, kb);
+        set_term(l_p, r_p, c + 3, kb, pw, r5);
+        set_term(l_p, r_p, c + 4, r6, -pw, ka);
+        set_term(l_p, r_p, c + 5, ka, -pw, r6);
+        // Tension's load gradient −A p ⊗ w∂p_x/∂p; lag Coriolis 2m w S_v (Aṗ)ᵀ; axial
+        // −m w S_u (A p)ᵀ.
+        set_term(l_p, r_p, c + 6, a_p, T::from(-1.0), dpx_dp);
+        set_term(l_p, r_p, c + 7, s_v, two_mw, a_pdot);
+        set_term(l_p, r_p, c + 8, s_u, T::from(-m * w), a_p);
+        // ∂/∂ṗ: −A p ⊗ (w∂p_x/∂ṗ + 2m w S_v) + 2m w S_v (A p)ᵀ.
+        let c = V_RANK * slot;
+        set_term(l_v, r_v, c, a_p, T::from(-1.0), dpx_dpdot);
+        set_term(l_v, r_v, c + 1, a_p, -two_mw, s_v);
+        set_term(l_v, r_v, c + 2, s_v, two_mw, a_p);
     }
 }
 

@@ -327,14 +327,17 @@ impl<'a, T: Scalar> RotorSystem<'a, T> {
     ) -> DVector<T> {
         let (tc, _, _) = self.flight.control_pitch(psi);
         let mut f = -(self.model.stiffness.value(tc) * p) - &self.model.coriolis * pdot;
-        let mut ws = Workspace::new(p.len());
+        let mut ws = Workspace::new(p.len(), 0);
         for pt in &self.model.points {
             let y = &pt.shapes * p;
             let ydot = &pt.shapes * pdot;
             let aero = self.aero_loads(pt, psi, &y, &ydot);
-            let foreshortening = pt.moderate.as_ref().map(|md| {
+            let foreshortening = pt.moderate.as_ref().and_then(|md| {
                 let input = pt.moderate_input(tc);
-                md.add_force(&mut f, &input, p, pdot, ydot[row::V], aero[0], &mut ws)
+                md.add_force(&mut f, &input, p, pdot, ydot[row::V], aero[0], &mut ws);
+                samples
+                    .is_some()
+                    .then(|| md.foreshortening_of(p, pdot, &ws))
             });
             if let Some(out) = samples.as_deref_mut() {
                 out.push(PointSample {
@@ -416,7 +419,7 @@ impl RotorSystem<'_> {
         let nc = self.flight.airfoil.noncirculatory;
         let mut y = DVector::<f64>::zeros(row::COUNT);
         let mut ydot = DVector::<f64>::zeros(row::COUNT);
-        let mut ws = Workspace::new(n);
+        let mut ws = Workspace::new(n, 0);
         for pt in &self.model.points {
             pt.shapes.mul_to(p, &mut y);
             pt.shapes.mul_to(pdot, &mut ydot);
@@ -544,7 +547,8 @@ impl<T: Scalar> RotorSystem<'_, T> {
         let mut a_rate = DMatrix::<T>::zeros(rows, n);
         let mut y = DVector::<T>::zeros(row::COUNT);
         let mut ydot = DVector::<T>::zeros(row::COUNT);
-        let mut ws = Workspace::new(n);
+        let moderate = self.model.points.iter().any(|pt| pt.moderate.is_some());
+        let mut ws = Workspace::new(n, if moderate { self.model.points.len() } else { 0 });
         let mut dpx_dp = DVector::<T>::zeros(n);
         let mut dpx_dpdot = DVector::<T>::zeros(n);
         for (ip, pt) in self.model.points.iter().enumerate() {
@@ -591,7 +595,7 @@ impl<T: Scalar> RotorSystem<'_, T> {
                 md.add_force_and_tangent(
                     &mut f,
                     &mut df_dp,
-                    &mut df_dpdot,
+                    ip,
                     &pt.moderate_input(tc),
                     p,
                     pdot,
@@ -606,6 +610,9 @@ impl<T: Scalar> RotorSystem<'_, T> {
         // Σ_points w S_outᵀ G S_in as one product (BLAS-like kernels for f64).
         T::gemm_acc(&mut df_dp, &self.out_shapes, &a_disp);
         T::gemm_acc(&mut df_dpdot, &self.out_shapes, &a_rate);
+        if moderate {
+            ws.finish_tangents(&mut df_dp, &mut df_dpdot);
+        }
         (f, df_dp, df_dpdot)
     }
 
