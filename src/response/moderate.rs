@@ -199,34 +199,58 @@ fn set_term<T: Scalar>(
 }
 
 impl<T: Scalar> ModeratePoint<T> {
-    /// The pitch-dependent vectors and the scalars of the point at (p, ṗ).
+    /// The scalars of the point at p, A p into `ws`, and ∇h = X into `ws.x`; with `full` also
+    /// A ṗ and the pitch-dependent vectors ka, kb, R5, R6 the tangent needs.
+    ///
+    /// With R5 = ms₀ + K55 ka + K56 kb, R6 = ms₁ + K56 ka + K66 kb (ms the pitch-free moment
+    /// shapes) and ka = c S_w″ − s S_v″, kb = c S_v″ + s S_w″, X = −κ_b R5 − M_f kb + κ_a R6 + M_l ka
+    /// is a combination of the four fixed vectors ms₀, ms₁, S_w″, S_v″ with scalar
+    /// coefficients, so the force needs only their dot products with p.
     fn prepare(
         &self,
         input: &PointInput<'_, T>,
         p: &DVector<T>,
         pdot: &DVector<T>,
         ws: &mut Workspace<T>,
+        full: bool,
     ) -> PointScalars<T> {
         let sh = input.shapes;
         let (s, c) = input.theta.sin_cos();
         let [k55, k56, k66] = self.bending;
+        let ms = &self.moment_shapes;
+        let (v2, w2, phi) = (
+            row_dot(sh, row::V_XX, p),
+            row_dot(sh, row::W_XX, p),
+            row_dot(sh, row::PHI, p),
+        );
+        let (m0, m1) = (row_dot(ms, 0, p), row_dot(ms, 1, p));
+        let kappa_a = w2 * c - v2 * s;
+        let kappa_b = v2 * c + w2 * s;
+        let m_f = m0 + kappa_a * k55 + kappa_b * k56;
+        let m_l = m1 + kappa_a * k56 + kappa_b * k66;
+        // X = α₀ ms₀ + α₁ ms₁ + β_a ka + β_b kb.
+        let (alpha0, alpha1) = (-kappa_b, kappa_a);
+        let beta_a = -(kappa_b * k55) + kappa_a * k56 + m_l;
+        let beta_b = -(kappa_b * k56) + kappa_a * k66 - m_f;
+        let (on_w2, on_v2) = (beta_a * c + beta_b * s, beta_b * c - beta_a * s);
         for i in 0..p.len() {
-            let (v2, w2) = (sh[(row::V_XX, i)], sh[(row::W_XX, i)]);
-            let ka = w2 * c - v2 * s;
-            let kb = v2 * c + w2 * s;
-            ws.ka[i] = ka;
-            ws.kb[i] = kb;
-            ws.r5[i] = self.moment_shapes[(0, i)] + ka * k55 + kb * k56;
-            ws.r6[i] = self.moment_shapes[(1, i)] + ka * k56 + kb * k66;
+            ws.x[i] = alpha0 * ms[(0, i)]
+                + alpha1 * ms[(1, i)]
+                + on_w2 * sh[(row::W_XX, i)]
+                + on_v2 * sh[(row::V_XX, i)];
         }
         self.foreshortening.mul_to(p, &mut ws.a_p);
-        self.foreshortening.mul_to(pdot, &mut ws.a_pdot);
-        let phi = row_dot(sh, row::PHI, p);
-        let (kappa_a, kappa_b) = (ws.ka.dot(p), ws.kb.dot(p));
-        let (m_f, m_l) = (ws.r5.dot(p), ws.r6.dot(p));
-        // X = ∇h = −κ_b R5 − M_f kb + κ_a R6 + M_l ka.
-        for i in 0..p.len() {
-            ws.x[i] = -(kappa_b * ws.r5[i]) - m_f * ws.kb[i] + kappa_a * ws.r6[i] + m_l * ws.ka[i];
+        if full {
+            self.foreshortening.mul_to(pdot, &mut ws.a_pdot);
+            for i in 0..p.len() {
+                let (sv2, sw2) = (sh[(row::V_XX, i)], sh[(row::W_XX, i)]);
+                let ka = sw2 * c - sv2 * s;
+                let kb = sv2 * c + sw2 * s;
+                ws.ka[i] = ka;
+                ws.kb[i] = kb;
+                ws.r5[i] = ms[(0, i)] + ka * k55 + kb * k56;
+                ws.r6[i] = ms[(1, i)] + ka * k56 + kb * k66;
+            }
         }
         PointScalars {
             phi,
@@ -240,8 +264,7 @@ impl<T: Scalar> ModeratePoint<T> {
 
     /// ΔU = φ h at the point (per unit length), for the energy checks.
     pub fn energy(&self, input: &PointInput<'_, T>, p: &DVector<T>, ws: &mut Workspace<T>) -> T {
-        let zero = DVector::zeros(p.len());
-        let sc = self.prepare(input, p, &zero, ws);
+        let sc = self.prepare(input, p, p, ws, false);
         sc.phi * sc.h
     }
 
@@ -259,11 +282,28 @@ impl<T: Scalar> ModeratePoint<T> {
         p_x: T,
         ws: &mut Workspace<T>,
     ) {
-        let sc = self.prepare(input, p, pdot, ws);
+        let sc = self.prepare(input, p, pdot, ws, false);
+        self.add_prepared_force(f, input, p, pdot, v_dot, p_x, ws, sc);
+    }
+
+    /// The force part, with `ws` holding this point's [`Self::prepare`]d vectors.
+    #[allow(clippy::too_many_arguments)]
+    fn add_prepared_force(
+        &self,
+        f: &mut DVector<T>,
+        input: &PointInput<'_, T>,
+        p: &DVector<T>,
+        pdot: &DVector<T>,
+        v_dot: T,
+        p_x: T,
+        ws: &Workspace<T>,
+        sc: PointScalars<T>,
+    ) {
         let (w, m) = (input.weight, input.mass);
         let sh = input.shapes;
+        // A is symmetric: u̇_fs = −pᵀA ṗ = −ṗᵀ(A p).
         let u_fs = p.dot(&ws.a_p) * (-0.5);
-        let u_fs_dot = -p.dot(&ws.a_pdot);
+        let u_fs_dot = -pdot.dot(&ws.a_p);
         let tension = (p_x + v_dot * (2.0 * m)) * w;
         let lag = u_fs_dot * (-2.0 * m * w);
         let axial = u_fs * (m * w);
@@ -284,8 +324,8 @@ impl<T: Scalar> ModeratePoint<T> {
     ) -> Foreshortening<T> {
         Foreshortening {
             u: p.dot(&ws.a_p) * (-0.5),
-            u_dot: -p.dot(&ws.a_pdot),
-            pdot_a_pdot: pdot.dot(&ws.a_pdot),
+            u_dot: -pdot.dot(&ws.a_p),
+            pdot_a_pdot: pdot.dot(&(&self.foreshortening * pdot)),
             a_p: ws.a_p.clone(),
         }
     }
@@ -308,7 +348,8 @@ impl<T: Scalar> ModeratePoint<T> {
         dpx_dpdot: &DVector<T>,
         ws: &mut Workspace<T>,
     ) {
-        self.add_force(f, input, p, pdot, v_dot, p_x, ws);
+        let sc = self.prepare(input, p, pdot, ws, true);
+        self.add_prepared_force(f, input, p, pdot, v_dot, p_x, ws, sc);
         self.prepared_tangent(df_dp, slot, input, p, v_dot, p_x, dpx_dp, dpx_dpdot, ws);
     }
 
@@ -330,7 +371,7 @@ impl<T: Scalar> ModeratePoint<T> {
         dpx_dpdot: &DVector<T>,
         ws: &mut Workspace<T>,
     ) {
-        self.prepare(input, p, pdot, ws);
+        self.prepare(input, p, pdot, ws, true);
         self.prepared_tangent(df_dp, slot, input, p, v_dot, p_x, dpx_dp, dpx_dpdot, ws);
     }
 
@@ -414,8 +455,7 @@ impl ModeratePoint<f64> {
         dtheta: [f64; 3],
         ws: &mut Workspace<f64>,
     ) {
-        let zero = DVector::zeros(p.len());
-        let sc = self.prepare(input, p, &zero, ws);
+        let sc = self.prepare(input, p, p, ws, true);
         let w = input.weight;
         let sh = input.shapes;
         let [k55, k56, k66] = self.bending;
