@@ -25,32 +25,8 @@ use rotoropt::response::rotor::{row, ModalModel, RotorSystem};
 use rotoropt::spec::analysis::case_from_job;
 use serde_json::{json, Value};
 
-/// Deterministic uniform numbers in [−1, 1) (64-bit LCG, high bits).
-struct Lcg(u64);
-
-impl Lcg {
-    fn next(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-    }
-    fn vector(&mut self, n: usize, amp: f64) -> DVector<f64> {
-        DVector::from_fn(n, |_, _| amp * self.next())
-    }
-}
-
-/// max |a − b| / max |b|.
-fn rel_diff(a: &[f64], b: &[f64]) -> f64 {
-    let scale = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    let diff = a
-        .iter()
-        .zip(b)
-        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
-    assert!(diff.is_finite() && scale > 0.0, "degenerate comparison");
-    diff / scale
-}
+mod numeric;
+use numeric::{rel_diff, Lcg};
 
 fn coupled_case() -> Case {
     let mut v: Value =

@@ -5,7 +5,7 @@
 //! Built-in pitch θ_b(x) = ∫₀ˣ θ_tw dx (twist measured from the rotation axis, §0.1:
 //! θ₁ = θ_c + θ_tw·x + φ), continuous across elements with piecewise twist rates.
 
-use super::element::{field_rows, gauss_legendre, SectionProps, NDOF};
+use super::element::{field_rows, gauss_legendre, EVec, SectionProps, NDOF};
 use super::error::BladeError;
 use super::Assembled;
 use nalgebra::DMatrix;
@@ -267,18 +267,28 @@ impl BladeModel {
     /// The fields [u, u′, v, v′, v″, w, w′, w″, φ, φ′] at radius x of each column of `q_full`
     /// (full-DOF vectors): 10 × ncols. Zero outside [e, 1].
     pub fn field_of(&self, q_full: &DMatrix<f64>, x: f64) -> DMatrix<f64> {
-        let nc = q_full.ncols();
-        let mut out = DMatrix::zeros(10, nc);
         let Some((e, xi)) = self.locate(x) else {
-            return out;
+            return DMatrix::zeros(10, q_full.ncols());
         };
         let f = field_rows(xi, self.elements[e].length);
         let rows = [
-            &f.u, &f.u_x, &f.v, &f.v_x, &f.v_xx, &f.w, &f.w_x, &f.w_xx, &f.phi, &f.phi_x,
+            f.u, f.u_x, f.v, f.v_x, f.v_xx, f.w, f.w_x, f.w_xx, f.phi, f.phi_x,
         ];
+        self.element_rows_of(e, &rows, q_full)
+    }
+
+    /// Σ_a rows[r][a] q_full[global(e, a), j]: element `e`'s interpolation rows (19-vectors)
+    /// applied to the columns of `q_full` (rows.len() × ncols).
+    pub(crate) fn element_rows_of(
+        &self,
+        e: usize,
+        rows: &[EVec],
+        q_full: &DMatrix<f64>,
+    ) -> DMatrix<f64> {
+        let nc = q_full.ncols();
+        let mut out = DMatrix::zeros(rows.len(), nc);
         for a in 0..NDOF {
-            let g = Self::global_dof(e, a);
-            let qrow = q_full.row(g);
+            let qrow = q_full.row(Self::global_dof(e, a));
             for (r, n) in rows.iter().enumerate() {
                 let c = n[a];
                 if c != 0.0 {

@@ -12,7 +12,7 @@
 //! azimuth's pitch from the v″, w″ field rows; E₀ carries the shear strains that the modal
 //! basis recovers from the condensed shear DOFs (at the basis pitch).
 
-use super::element::{field_rows, gauss_legendre, NDOF};
+use super::element::{field_rows, gauss_legendre, FieldRows};
 use super::BladeModel;
 use nalgebra::DMatrix;
 
@@ -26,10 +26,8 @@ impl BladeModel {
     /// twist rate is the element's built-in θ_tw; the second-order φ′γ parts of θ₁′γ are
     /// dropped (§3.7 allows it). Zero outside [e, 1].
     pub fn pitch_free_strains_of(&self, q_full: &DMatrix<f64>, x: f64) -> DMatrix<f64> {
-        let nc = q_full.ncols();
-        let mut out = DMatrix::zeros(6, nc);
         let Some((e, xi)) = self.locate(x) else {
-            return out;
+            return DMatrix::zeros(6, q_full.ncols());
         };
         let el = &self.elements[e];
         let f = field_rows(xi, el.length);
@@ -42,18 +40,7 @@ impl BladeModel {
             -f.gzeta_x - f.geta * tw,
             -f.geta_x + f.gzeta * tw,
         ];
-        for a in 0..NDOF {
-            let qrow = q_full.row(Self::global_dof(e, a));
-            for (r, n) in rows.iter().enumerate() {
-                let c = n[a];
-                if c != 0.0 {
-                    for j in 0..nc {
-                        out[(r, j)] += c * qrow[j];
-                    }
-                }
-            }
-        }
-        out
+        self.element_rows_of(e, &rows, q_full)
     }
 
     /// ∫_e^x (a_v′ᵀ b_v′ + a_w′ᵀ b_w′) dξ for the slope fields of the columns of `a` and `b`
@@ -85,25 +72,7 @@ impl BladeModel {
     }
 
     /// The slope rows (v′, w′) of the columns of `q_full` in element `e`: 2 × ncols.
-    fn slopes(
-        &self,
-        q_full: &DMatrix<f64>,
-        e: usize,
-        f: &super::element::FieldRows,
-    ) -> DMatrix<f64> {
-        let nc = q_full.ncols();
-        let mut out = DMatrix::zeros(2, nc);
-        for a in 0..NDOF {
-            let (cv, cw) = (f.v_x[a], f.w_x[a]);
-            if cv == 0.0 && cw == 0.0 {
-                continue;
-            }
-            let qrow = q_full.row(Self::global_dof(e, a));
-            for j in 0..nc {
-                out[(0, j)] += cv * qrow[j];
-                out[(1, j)] += cw * qrow[j];
-            }
-        }
-        out
+    fn slopes(&self, q_full: &DMatrix<f64>, e: usize, f: &FieldRows) -> DMatrix<f64> {
+        self.element_rows_of(e, &[f.v_x, f.w_x], q_full)
     }
 }

@@ -1,0 +1,39 @@
+//! Numerical test helpers shared by the tangent checks: a deterministic random source and the
+//! relative difference they compare with.
+#![allow(dead_code)]
+
+use nalgebra::DVector;
+
+/// Deterministic uniform numbers in [−1, 1) (64-bit LCG, high bits).
+pub struct Lcg(pub u64);
+
+impl Lcg {
+    pub fn next(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    }
+
+    /// n numbers of amplitude `amp`.
+    pub fn vector(&mut self, n: usize, amp: f64) -> DVector<f64> {
+        DVector::from_fn(n, |_, _| amp * self.next())
+    }
+}
+
+/// max |a − b| / max |b| over the entries (0 if both vanish); panics on non-finite entries.
+pub fn rel_diff(a: &[f64], b: &[f64]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    let scale = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let diff = a
+        .iter()
+        .zip(b)
+        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+    assert!(diff.is_finite() && scale.is_finite(), "non-finite entries");
+    if diff == 0.0 {
+        0.0
+    } else {
+        diff / scale
+    }
+}
