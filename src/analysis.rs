@@ -19,7 +19,7 @@ use crate::response::fet::{
 };
 use crate::response::fet_factor::FetFactor;
 use crate::response::pitch::{PitchInterpolant, DEFAULT_NODES, DEFAULT_PITCH_RANGE};
-use crate::response::rotor::{FlightCondition, ModalModel, RotorSystem, SpanPoint};
+use crate::response::rotor::{FlightCondition, ForceTangent, ModalModel, RotorSystem, SpanPoint};
 use crate::trim::coupled::{CoupledProblem, CoupledStart};
 use crate::trim::{self, TrimError, TrimMethod, TrimSettings, TrimVariables, Vehicle};
 use nalgebra::{DMatrix, DVector};
@@ -705,6 +705,10 @@ pub struct LinearizedRotor<'a> {
     response: &'a FetSolution,
     index: Vec<usize>,
     mass_inv: DMatrix<f64>,
+    /// Reused at every evaluation of A(ψ): the state (p, ṗ) and the force tangents.
+    p: DVector<f64>,
+    pd: DVector<f64>,
+    tangent: ForceTangent,
 }
 
 impl<'a> LinearizedRotor<'a> {
@@ -717,11 +721,15 @@ impl<'a> LinearizedRotor<'a> {
         let index = stability_index(model, labels)?;
         let system = RotorSystem::new(model, flight);
         let mass_inv = stability_mass_inverse(&system, &index)?;
+        let tangent = ForceTangent::new(&system);
         Ok(Self {
             system,
             response,
             index,
             mass_inv,
+            p: DVector::zeros(0),
+            pd: DVector::zeros(0),
+            tangent,
         })
     }
 
@@ -777,6 +785,22 @@ pub fn linear_matrix<T: crate::scalar::Scalar>(
     let n = index.len();
     let (_, df_dp, df_dpdot) = system.force_generic(psi, p, pd);
     let mut a = DMatrix::<T>::zeros(2 * n, 2 * n);
+    linear_matrix_from_tangents(index, mass_inv, &df_dp, &df_dpdot, &mut a);
+    a
+}
+
+/// A(ψ) of [`linear_matrix`] from given force tangents ∂F/∂p, ∂F/∂ṗ (all modes of the basis),
+/// written into `a` (2n × 2n, every entry set): the one assembly shared by `linear_matrix` and
+/// the allocation-free evaluation of [`LinearizedRotor`], so that both give the same A.
+pub fn linear_matrix_from_tangents<T: crate::scalar::Scalar>(
+    index: &[usize],
+    mass_inv: &DMatrix<T>,
+    df_dp: &DMatrix<T>,
+    df_dpdot: &DMatrix<T>,
+    a: &mut DMatrix<T>,
+) {
+    let n = index.len();
+    a.rows_mut(0, n).fill(T::zero());
     for i in 0..n {
         a[(i, n + i)] = T::one();
     }
@@ -794,23 +818,21 @@ pub fn linear_matrix<T: crate::scalar::Scalar>(
             a[(n + i, n + j)] = sv;
         }
     }
-    a
 }
 
 impl crate::stability::PeriodicSystem for LinearizedRotor<'_> {
     fn dim(&self) -> usize {
         2 * self.index.len()
     }
+    /// [`linear_matrix`] without its allocations: the tangents from
+    /// [`RotorSystem::force_tangent_into`] (bitwise those of `force_generic`) and the same
+    /// assembly, into `a`.
     fn fill(&mut self, psi: f64, a: &mut DMatrix<f64>) {
-        let (p, pd) = self.response.state(psi);
-        a.copy_from(&linear_matrix(
-            &self.system,
-            &self.index,
-            &self.mass_inv,
-            psi,
-            &p,
-            &pd,
-        ));
+        self.response.state_into(psi, &mut self.p, &mut self.pd);
+        self.system
+            .force_tangent_into(psi, &self.p, &self.pd, &mut self.tangent);
+        let t = &self.tangent;
+        linear_matrix_from_tangents(&self.index, &self.mass_inv, &t.df_dp, &t.df_dpdot, a);
     }
 }
 

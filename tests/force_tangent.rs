@@ -22,7 +22,7 @@ use rotoropt::aero::airfoil::{AirfoilSettings, LiftLaw};
 use rotoropt::aero::strip::{section_loads, AeroConstants, FlightState, SectionKinematics};
 use rotoropt::aero::strip_tangent::{local, section_loads_tangent};
 use rotoropt::analysis::{flight_condition, modal_model_with_parts, Case};
-use rotoropt::response::rotor::{ModalModel, RotorSystem};
+use rotoropt::response::rotor::{ForceTangent, ModalModel, RotorSystem};
 use rotoropt::scalar::Scalar;
 use rotoropt::sensitivity::ModalTangent;
 use rotoropt::spec::analysis::case_from_job;
@@ -214,6 +214,71 @@ fn force_tangent_matches_dual_reference_dual64() {
         }
     }
     eprintln!("Dual64: worst relative difference {worst:e}");
+}
+
+/// Largest |a − b| over the entries, in value and ε parts (0 when bitwise-equal up to the sign
+/// of zero).
+fn max_abs_diff<T: Scalar>(a: &[T], b: &[T]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    a.iter().zip(b).fold(0.0f64, |m, (x, y)| {
+        m.max((x.value() - y.value()).abs())
+            .max((x.slope() - y.slope()).abs())
+    })
+}
+
+/// `force_tangent_into` (the stability path: tangents only, into reused buffers) against the
+/// tangents of `force_generic` over the states of the tests above, one workspace reused across
+/// all of them: the same operations in the same order, so the difference is exactly zero.
+fn tangent_only_difference<T: Scalar>(
+    system: &RotorSystem<'_, T>,
+    out: &mut ForceTangent<T>,
+    psi: f64,
+    p: &DVector<T>,
+    pd: &DVector<T>,
+) -> f64 {
+    let (_, a, b) = system.force_generic(psi, p, pd);
+    system.force_tangent_into(psi, p, pd, out);
+    max_abs_diff(out.df_dp.as_slice(), a.as_slice())
+        .max(max_abs_diff(out.df_dpdot.as_slice(), b.as_slice()))
+}
+
+#[test]
+fn tangent_only_force_equals_force_generic() {
+    let (case, model) = paper_model();
+    let n = model.labels.len();
+    let lifted: ModalModel<Dual64> = ModalTangent::lift(&model, None);
+    let mut rng = Lcg(0x7a46_e417);
+    let mut count = 0;
+    for mu in [0.3, 0.5] {
+        for opt in OPTIONS {
+            let c = configure(&case, mu, opt);
+            let flight = flight_condition(&c, &unknowns(mu));
+            let system = RotorSystem::new(&model, &flight);
+            let mut out = ForceTangent::new(&system);
+            let x: Vec<Dual64> = unknowns(mu)
+                .iter()
+                .map(|&v| Dual64::new(v, 0.1 * rng.next()))
+                .collect();
+            let flight_d = flight_condition(&c, &x);
+            let system_d = RotorSystem::new(&lifted, &flight_d);
+            let mut out_d = ForceTangent::new(&system_d);
+            for (k, psi) in azimuths(&model, mu).into_iter().enumerate() {
+                let amp = if k % 4 == 3 { 1e-7 } else { 0.05 };
+                let (p, pd) = random_state(&mut rng, n, amp);
+                let d = tangent_only_difference(&system, &mut out, psi, &p, &pd);
+                assert!(d == 0.0, "f64, μ = {mu}, {opt:?}, ψ = {psi}: {d:e}");
+                if k % 3 == 0 {
+                    let (p1, pd1) = random_state(&mut rng, n, 0.05);
+                    let p = p.zip_map(&p1, Dual64::new);
+                    let pd = pd.zip_map(&pd1, Dual64::new);
+                    let d = tangent_only_difference(&system_d, &mut out_d, psi, &p, &pd);
+                    assert!(d == 0.0, "Dual64, μ = {mu}, {opt:?}, ψ = {psi}: {d:e}");
+                }
+                count += 1;
+            }
+        }
+    }
+    eprintln!("tangent-only force: {count} states, bitwise equal to force_generic");
 }
 
 type Local<T> = DualVec<T, Const<11>>;

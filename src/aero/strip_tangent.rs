@@ -236,9 +236,21 @@ pub fn section_loads_tangent<T: DualNum<Primitive = f64> + Copy>(
     airfoil: &AirfoilSettings,
     consts: &AeroConstants,
 ) -> SectionLoadsTangent<T> {
+    section_loads_tangent_at(kin, flight, flight.psi.sin_cos(), airfoil, consts)
+}
+
+/// [`section_loads_tangent`] with `(sinψ, cosψ)` of `flight.psi` given (`flight.psi.sin_cos()`),
+/// so that a caller evaluating every span point at one azimuth computes it once instead of once
+/// per point. The results are identical.
+pub fn section_loads_tangent_at<T: DualNum<Primitive = f64> + Copy>(
+    kin: &SectionKinematics<T>,
+    flight: &FlightState<T>,
+    (s, c): (T, T),
+    airfoil: &AirfoilSettings,
+    consts: &AeroConstants,
+) -> SectionLoadsTangent<T> {
     let z = T::zero();
     // The velocities as in strip::velocities, keeping W and T_DR for the chain rule.
-    let (s, c) = flight.psi.sin_cos();
     let w_r = relative_wind(kin, flight, (s, c));
     let t = t_dr(kin.v_prime, kin.w_prime);
     let vel = velocities_from(&w_r, &t);

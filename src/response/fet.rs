@@ -698,6 +698,16 @@ impl FetSolution {
     /// (p, ṗ) at azimuth ψ (any real ψ; wrapped into [0, 2π)). ṗ is taken from the element
     /// to the right at element ends (it may jump there: p is only C⁰).
     pub fn state(&self, psi: f64) -> (DVector<f64>, DVector<f64>) {
+        let mut p = DVector::zeros(self.dim);
+        let mut pd = DVector::zeros(self.dim);
+        self.state_into(psi, &mut p, &mut pd);
+        (p, pd)
+    }
+
+    /// [`Self::state`] written into `p` and `pd` (resized if needed), bitwise the same: for a
+    /// caller that samples the response at many azimuths (the Floquet transition, at every RK4
+    /// stage point) without allocating.
+    pub fn state_into(&self, psi: f64, p: &mut DVector<f64>, pd: &mut DVector<f64>) {
         let nt = self.time_elements;
         let dpsi = 2.0 * PI / nt as f64;
         let psi = psi.rem_euclid(2.0 * PI);
@@ -705,14 +715,18 @@ impl FetSolution {
         let s = ((psi - e as f64 * dpsi) / dpsi).clamp(0.0, 1.0);
         let (h, d) = quartic_shape(s);
         let dh = d.map(|v| v / dpsi);
-        let mut p = DVector::zeros(self.dim);
-        let mut pd = DVector::zeros(self.dim);
+        for v in [&mut *p, &mut *pd] {
+            if v.len() == self.dim {
+                v.fill(0.0);
+            } else {
+                *v = DVector::zeros(self.dim);
+            }
+        }
         for j in 0..5 {
             let g = global_node(e, j, 4 * nt);
             p.axpy(h[j], &self.nodes[g], 1.0);
             pd.axpy(dh[j], &self.nodes[g], 1.0);
         }
-        (p, pd)
     }
 
     /// p̈ at ψ by the equation-of-motion route of §5.3: p̈ = M⁻¹ F(ψ, p, ṗ), with p and ṗ from

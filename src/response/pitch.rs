@@ -174,46 +174,59 @@ impl<T: Scalar> PitchInterpolant<T> {
     /// `value_reference` to 1e-14).
     pub fn value(&self, theta: T) -> DMatrix<T> {
         let (r, c) = self.values[0].shape();
+        let mut out = DMatrix::zeros(r, c);
+        self.value_into(theta, &mut out);
+        out
+    }
+
+    /// [`Self::value`] written into `out` (resized to the interpolant's shape if needed), with
+    /// the same operations in the same order, so the result is bitwise the same. The Floquet
+    /// transition evaluates K̄(θ_c) at every RK4 stage point; a caller that keeps `out` between
+    /// calls allocates nothing.
+    pub fn value_into(&self, theta: T, out: &mut DMatrix<T>) {
+        let (r, c) = self.values[0].shape();
+        if out.shape() != (r, c) {
+            *out = DMatrix::zeros(r, c);
+        }
         let len = r * c;
         if len == 0 {
-            return DMatrix::zeros(r, c);
+            return;
         }
+        let dst = out.as_mut_slice();
+        dst.iter_mut().for_each(|v| *v = T::zero());
         let snap = 1e-9 * (self.hi - self.lo);
         let t = theta.value();
         if let Some(k) = self.nodes.iter().position(|&n| (n - t).abs() <= snap) {
             // (D f)_k = Σ_{j≠k} d_kj f_j + d_kk f_k, d_kk = −Σ_{j≠k} d_kj.
-            let mut d = vec![T::zero(); len];
             let mut diag = 0.0;
             let wk = self.weights[k];
             let tk = self.nodes[k];
             for (j, col) in self.stacked.chunks_exact(len).enumerate() {
                 if j != k {
                     let dkj = (self.weights[j] / wk) / (tk - self.nodes[j]);
-                    for (dst, &v) in d.iter_mut().zip(col) {
-                        *dst += v * dkj;
+                    for (d, &v) in dst.iter_mut().zip(col) {
+                        *d += v * dkj;
                     }
                     diag -= dkj;
                 }
             }
             let offset = theta - tk;
             let fk = &self.stacked[k * len..(k + 1) * len];
-            for (dst, &v) in d.iter_mut().zip(fk) {
-                *dst = v + (*dst + v * diag) * offset;
+            for (d, &v) in dst.iter_mut().zip(fk) {
+                *d = v + (*d + v * diag) * offset;
             }
-            return DMatrix::from_vec(r, c, d);
+            return;
         }
-        let mut num = vec![T::zero(); len];
         let mut den = T::zero();
         for (j, col) in self.stacked.chunks_exact(len).enumerate() {
             let a = (theta - self.nodes[j]).recip() * self.weights[j];
-            for (dst, &v) in num.iter_mut().zip(col) {
-                *dst += v * a;
+            for (d, &v) in dst.iter_mut().zip(col) {
+                *d += v * a;
             }
             den += a;
         }
         let inv = den.recip();
-        num.iter_mut().for_each(|v| *v *= inv);
-        DMatrix::from_vec(r, c, num)
+        dst.iter_mut().for_each(|v| *v *= inv);
     }
 
     /// The term-by-term implementation [`Self::value`] replaced (kept as its test reference).
@@ -359,5 +372,25 @@ mod tests {
              Dual64 ε {worst_eps:e}",
             thetas.len()
         );
+    }
+
+    /// `value_into` on a reused buffer with stale contents is bitwise `value`, on and off the
+    /// snapping branch, in f64 and Dual64.
+    #[test]
+    fn value_into_is_bitwise_value() {
+        let (p, slopes, thetas) = comparison_case();
+        let pd = p.lift::<Dual64>(Some(&slopes));
+        let mut out = DMatrix::from_element(1, 1, 7.0);
+        let mut out_d = DMatrix::from_element(3, 2, Dual64::new(1.0, 2.0));
+        for &t in &thetas {
+            p.value_into(t, &mut out);
+            assert_eq!(out, p.value(t), "f64 at θ = {t}");
+            let td = Dual64::new(t, 0.3);
+            pd.value_into(td, &mut out_d);
+            let (a, b) = (pd.value(td), &out_d);
+            assert!(a.iter().zip(b.iter()).all(
+                |(x, y)| x.re.to_bits() == y.re.to_bits() && x.eps.to_bits() == y.eps.to_bits()
+            ));
+        }
     }
 }

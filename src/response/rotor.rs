@@ -30,7 +30,7 @@ use crate::aero::inflow::InflowField;
 use crate::aero::strip::{
     apparent_mass, section_loads, AeroConstants, FlightState, SectionKinematics,
 };
-use crate::aero::strip_tangent::{local, section_loads_tangent};
+use crate::aero::strip_tangent::{local, section_loads_tangent, section_loads_tangent_at};
 use crate::scalar::Scalar;
 use nalgebra::{Const, DMatrix, DVector};
 use num_dual::{DualNum, DualVec};
@@ -611,5 +611,136 @@ impl<T: Scalar> RotorSystem<'_, T> {
             }
         }
         (f, df_dp, df_dpdot)
+    }
+}
+
+/// The reusable buffers and the result of [`RotorSystem::force_tangent_into`]: ∂F/∂p and
+/// ∂F/∂ṗ, and the per-call work arrays of the tangent product. The Floquet transition
+/// evaluates the tangents at 2·N_step + 1 azimuths; keeping these between calls removes the
+/// allocations of [`RotorSystem::force_generic`] from that loop.
+#[derive(Debug, Clone)]
+pub struct ForceTangent<T: Scalar = f64> {
+    /// ∂F/∂p (n × n).
+    pub df_dp: DMatrix<T>,
+    /// ∂F/∂ṗ (n × n).
+    pub df_dpdot: DMatrix<T>,
+    /// Stacked weighted load gradients over p and ṗ (4·points × n), see `force_generic`.
+    a_disp: DMatrix<T>,
+    a_rate: DMatrix<T>,
+    /// Field values and rates at one point.
+    y: DVector<T>,
+    ydot: DVector<T>,
+}
+
+impl<T: Scalar> ForceTangent<T> {
+    /// Buffers sized for `system` (n modes, its span points).
+    pub fn new(system: &RotorSystem<'_, T>) -> Self {
+        let n = system.model.labels.len();
+        let rows = 4 * system.model.points.len();
+        Self {
+            df_dp: DMatrix::zeros(n, n),
+            df_dpdot: DMatrix::zeros(n, n),
+            a_disp: DMatrix::zeros(rows, n),
+            a_rate: DMatrix::zeros(rows, n),
+            y: DVector::zeros(row::COUNT),
+            ydot: DVector::zeros(row::COUNT),
+        }
+    }
+}
+
+impl<T: Scalar> RotorSystem<'_, T> {
+    /// ∂F/∂p and ∂F/∂ṗ of [`Self::force_generic`] without F, into `out`.
+    ///
+    /// The linearized stability system needs only the tangents, at every RK4 stage point, so
+    /// this skips what only F needs (K̄p, C̄ṗ, the centrifugal and propeller loads and their
+    /// projection), computes sinψ and cosψ once per azimuth instead of twice per span point,
+    /// and allocates nothing (K̄ is interpolated straight into ∂F/∂p). Otherwise the operations
+    /// are those of `force_generic` in the same order, so the tangents are the same to the last
+    /// bit (tests/force_tangent.rs compares them). Terms added to `force_generic`'s tangents
+    /// must be added here too.
+    pub fn force_tangent_into(
+        &self,
+        psi: f64,
+        p: &DVector<T>,
+        pdot: &DVector<T>,
+        out: &mut ForceTangent<T>,
+    ) {
+        let control = self.flight.control_pitch(psi);
+        let (tc, _, _) = control;
+        // ∂F/∂p = −K̄(θ_c) + …, ∂F/∂ṗ = −C̄ + … (as `-kbar` and `-coriolis.clone()`).
+        self.model.stiffness.value_into(tc, &mut out.df_dp);
+        out.df_dp.neg_mut();
+        out.df_dpdot.copy_from(&self.model.coriolis);
+        out.df_dpdot.neg_mut();
+        let rows = 4 * self.model.points.len();
+        // The strip loads' sin_cos of ψ (in T) and the inflow's (in f64): the same values as
+        // `section_loads_tangent` and `flight_state_as` compute at every point.
+        let sc = psi.sin_cos();
+        let sc_t = T::from(psi).sin_cos();
+        let ForceTangent {
+            a_disp,
+            a_rate,
+            y,
+            ydot,
+            ..
+        } = out;
+        for (ip, pt) in self.model.points.iter().enumerate() {
+            pt.shapes.mul_to(p, y);
+            pt.shapes.mul_to(pdot, ydot);
+            let kin = self.kinematics_as(pt, control, y, ydot, |v, _| v, |v| v);
+            let (lambda, dlambda_dpsi) = self.flight.inflow.lambda_and_rate(pt.x, sc);
+            let flight = FlightState {
+                mu: T::from(self.flight.advance_ratio),
+                lambda,
+                dlambda_dpsi,
+                psi: T::from(psi),
+            };
+            let lt = section_loads_tangent_at(
+                &kin,
+                &flight,
+                sc_t,
+                &self.flight.airfoil,
+                &self.flight.aero,
+            );
+            Self::gradient_rows(pt, &lt.grad, 4 * ip, rows, a_disp, a_rate);
+        }
+        T::gemm_acc(&mut out.df_dp, &self.out_shapes, &out.a_disp);
+        T::gemm_acc(&mut out.df_dpdot, &self.out_shapes, &out.a_rate);
+    }
+
+    /// Rows `base..base + 4` of the stacked gradients of [`Self::force_generic`]: w ∂l_o/∂p and
+    /// w ∂l_o/∂ṗ at one point (the same loop as there), written into the column-major storage
+    /// of `a_disp` and `a_rate` (`rows` rows each).
+    fn gradient_rows(
+        pt: &SpanPoint<T>,
+        grad: &[[T; NLOC]; 4],
+        base: usize,
+        rows: usize,
+        a_disp: &mut DMatrix<T>,
+        a_rate: &mut DMatrix<T>,
+    ) {
+        let g_disp: [[T; 4]; 5] = std::array::from_fn(|k| {
+            let k = DISP_INPUTS[k];
+            std::array::from_fn(|o| grad[o][k] * pt.weight)
+        });
+        let g_rate: [[T; 4]; 5] =
+            std::array::from_fn(|k| std::array::from_fn(|o| grad[o][local::U_DOT + k] * pt.weight));
+        let nrows = pt.shapes.nrows();
+        let (disp, rate) = (a_disp.as_mut_slice(), a_rate.as_mut_slice());
+        for (j, col) in pt.shapes.as_slice().chunks_exact(nrows).enumerate() {
+            let mut ad = [T::zero(); 4];
+            let mut ar = [T::zero(); 4];
+            for k in 0..5 {
+                let xd = col[DISP_ROWS[DISP_INPUTS[k]]];
+                let xr = col[RATE_ROWS[k]];
+                for o in 0..4 {
+                    ad[o] += g_disp[k][o] * xd;
+                    ar[o] += g_rate[k][o] * xr;
+                }
+            }
+            let at = j * rows + base;
+            disp[at..at + 4].copy_from_slice(&ad);
+            rate[at..at + 4].copy_from_slice(&ar);
+        }
     }
 }

@@ -212,9 +212,47 @@ fn axpy(y: &mut DMatrix<f64>, c: f64, x: &DMatrix<f64>) {
     }
 }
 
-/// out = A·Y (+ dA·Yφ for the sensitivity stages).
-fn stage(out: &mut DMatrix<f64>, a: &DMatrix<f64>, y: &DMatrix<f64>) {
-    out.gemm(1.0, a, y, 0.0);
+/// Below this half size the block product of [`stage`] is not used: nalgebra multiplies
+/// matrices with a dimension of 5 or less by its own loops instead of `matrixmultiply`, so the
+/// n × 2n block product would round differently from the full 2n × 2n one (and saves little).
+const MIN_BLOCK_HALF: usize = 6;
+
+/// `Some(n)` when A (2n × 2n) has the first-order form [0, I; X, Y] of a second-order system,
+/// as the linearized rotor's A(ψ) = [0, I; M̄⁻¹∂F/∂p, M̄⁻¹∂F/∂ṗ] has, and n ≥
+/// [`MIN_BLOCK_HALF`]. Then half of every stage product A·Y is a copy, which [`stage`] uses;
+/// checked on the matrix itself so that [`PeriodicSystem`] needs no extra declaration.
+fn first_order_half(a: &DMatrix<f64>) -> Option<usize> {
+    let dim = a.nrows();
+    let n = dim / 2;
+    if dim % 2 != 0 || a.ncols() != dim || n < MIN_BLOCK_HALF {
+        return None;
+    }
+    for j in 0..n {
+        for i in 0..n {
+            if a[(i, j)] != 0.0 || a[(i, n + j)] != if i == j { 1.0 } else { 0.0 } {
+                return None;
+            }
+        }
+    }
+    Some(n)
+}
+
+/// out = A·Y. With A = [0, I; X, Y] (`half` = `Some(n)` from [`first_order_half`]) the top n
+/// rows are the bottom n rows of Y, and only [X, Y]·Y is multiplied: half the work of the full
+/// product, and the same numbers, since `gemm`'s sum for a top row is 0 + 1·y plus exact zeros
+/// (`+ 0.0` reproduces its +0 for a −0 entry) and the bottom rows are the same sums in the
+/// same order.
+fn stage(out: &mut DMatrix<f64>, a: &DMatrix<f64>, half: Option<usize>, y: &DMatrix<f64>) {
+    let Some(n) = half else {
+        out.gemm(1.0, a, y, 0.0);
+        return;
+    };
+    for j in 0..2 * n {
+        for i in 0..n {
+            out[(i, j)] = y[(n + i, j)] + 0.0;
+        }
+    }
+    out.rows_mut(n, n).gemm(1.0, &a.rows(n, n), y, 0.0);
 }
 
 #[allow(clippy::type_complexity)]
@@ -248,45 +286,47 @@ where
     let (mut ks1, mut ks2, mut ks3, mut ks4, mut ys) = (zs(), zs(), zs(), zs(), z());
 
     eval(&mut fill, 0.0, n, &mut a0, &mut da0)?;
+    let mut half0 = first_order_half(&a0);
     for i in 0..steps {
         let psi = i as f64 * h;
         eval(&mut fill, psi + 0.5 * h, n, &mut ah, &mut dah)?;
         eval(&mut fill, psi + h, n, &mut a1, &mut da1)?;
+        let (halfh, half1) = (first_order_half(&ah), first_order_half(&a1));
 
         // Stage 1 at ψ.
-        stage(&mut k1, &a0, &phi);
+        stage(&mut k1, &a0, half0, &phi);
         for k in 0..np {
-            ks1[k].gemm(1.0, &a0, &s[k], 0.0);
+            stage(&mut ks1[k], &a0, half0, &s[k]);
             ks1[k].gemm(1.0, &da0[k], &phi, 1.0);
         }
         // Stage 2 at ψ + h/2 from Y2 = Φ + h/2 K1.
         y.copy_from(&phi);
         axpy(&mut y, 0.5 * h, &k1);
-        stage(&mut k2, &ah, &y);
+        stage(&mut k2, &ah, halfh, &y);
         for k in 0..np {
             ys.copy_from(&s[k]);
             axpy(&mut ys, 0.5 * h, &ks1[k]);
-            ks2[k].gemm(1.0, &ah, &ys, 0.0);
+            stage(&mut ks2[k], &ah, halfh, &ys);
             ks2[k].gemm(1.0, &dah[k], &y, 1.0);
         }
         // Stage 3 at ψ + h/2 from Y3 = Φ + h/2 K2.
         y.copy_from(&phi);
         axpy(&mut y, 0.5 * h, &k2);
-        stage(&mut k3, &ah, &y);
+        stage(&mut k3, &ah, halfh, &y);
         for k in 0..np {
             ys.copy_from(&s[k]);
             axpy(&mut ys, 0.5 * h, &ks2[k]);
-            ks3[k].gemm(1.0, &ah, &ys, 0.0);
+            stage(&mut ks3[k], &ah, halfh, &ys);
             ks3[k].gemm(1.0, &dah[k], &y, 1.0);
         }
         // Stage 4 at ψ + h from Y4 = Φ + h K3.
         y.copy_from(&phi);
         axpy(&mut y, h, &k3);
-        stage(&mut k4, &a1, &y);
+        stage(&mut k4, &a1, half1, &y);
         for k in 0..np {
             ys.copy_from(&s[k]);
             axpy(&mut ys, h, &ks3[k]);
-            ks4[k].gemm(1.0, &a1, &ys, 0.0);
+            stage(&mut ks4[k], &a1, half1, &ys);
             ks4[k].gemm(1.0, &da1[k], &y, 1.0);
         }
         // Update.
@@ -311,6 +351,7 @@ where
         // A(ψ + h) is the next step's A(ψ).
         std::mem::swap(&mut a0, &mut a1);
         std::mem::swap(&mut da0, &mut da1);
+        half0 = half1;
     }
     Ok((phi, s, h))
 }
