@@ -22,7 +22,7 @@ use crate::response::pitch::{PitchInterpolant, DEFAULT_NODES, DEFAULT_PITCH_RANG
 use crate::response::rotor::{FlightCondition, ForceTangent, ModalModel, RotorSystem, SpanPoint};
 use crate::trim::coupled::{CoupledProblem, CoupledStart};
 use crate::trim::{self, TrimError, TrimMethod, TrimSettings, TrimVariables, Vehicle};
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{DMatrix, DMatrixView, DVector};
 use num_dual::Dual64;
 use serde::{Deserialize, Serialize};
 use std::cell::RefCell;
@@ -785,37 +785,45 @@ pub fn linear_matrix<T: crate::scalar::Scalar>(
     let n = index.len();
     let (_, df_dp, df_dpdot) = system.force_generic(psi, p, pd);
     let mut a = DMatrix::<T>::zeros(2 * n, 2 * n);
-    linear_matrix_from_tangents(index, mass_inv, &df_dp, &df_dpdot, &mut a);
+    linear_matrix_from_tangents(index, mass_inv, df_dp.as_view(), df_dpdot.as_view(), &mut a);
     a
 }
 
 /// A(ψ) of [`linear_matrix`] from given force tangents ∂F/∂p, ∂F/∂ṗ (all modes of the basis),
 /// written into `a` (2n × 2n, every entry set): the one assembly shared by `linear_matrix` and
 /// the allocation-free evaluation of [`LinearizedRotor`], so that both give the same A.
+///
+/// Column by column: column j of M̄⁻¹∂F|_SS is Σ_k M̄⁻¹[:, k] ∂F[s_k, s_j], accumulated from
+/// zero over k in order (each entry the same sum as the dot product M̄⁻¹[i, :]·∂F[S, s_j]),
+/// over contiguous columns of M̄⁻¹ and of A: this runs at every RK4 stage point.
 pub fn linear_matrix_from_tangents<T: crate::scalar::Scalar>(
     index: &[usize],
     mass_inv: &DMatrix<T>,
-    df_dp: &DMatrix<T>,
-    df_dpdot: &DMatrix<T>,
+    df_dp: DMatrixView<'_, T>,
+    df_dpdot: DMatrixView<'_, T>,
     a: &mut DMatrix<T>,
 ) {
     let n = index.len();
+    let dim = 2 * n;
+    assert_eq!(a.shape(), (dim, dim), "A(ψ) must be 2n × 2n");
+    assert_eq!(mass_inv.shape(), (n, n), "M̄_SS⁻¹ must be n × n");
     a.rows_mut(0, n).fill(T::zero());
     for i in 0..n {
         a[(i, n + i)] = T::one();
     }
-    // [M̄⁻¹ ∂F/∂p, M̄⁻¹ ∂F/∂ṗ] restricted to the stability modes, without the intermediate
-    // selections (this runs at every RK4 stage point).
+    let m = mass_inv.as_slice();
+    let a = a.as_mut_slice();
     for (j, &cj) in index.iter().enumerate() {
-        for i in 0..n {
-            let (mut sp, mut sv) = (T::zero(), T::zero());
+        for (block, df) in [(0, &df_dp), (n, &df_dpdot)] {
+            let start = (block + j) * dim + n;
+            let col = &mut a[start..start + n];
+            col.fill(T::zero());
             for (k, &rk) in index.iter().enumerate() {
-                let m = mass_inv[(i, k)];
-                sp += m * df_dp[(rk, cj)];
-                sv += m * df_dpdot[(rk, cj)];
+                let d = df[(rk, cj)];
+                for (c, &mik) in col.iter_mut().zip(&m[k * n..(k + 1) * n]) {
+                    *c += mik * d;
+                }
             }
-            a[(n + i, j)] = sp;
-            a[(n + i, n + j)] = sv;
         }
     }
 }
@@ -832,7 +840,7 @@ impl crate::stability::PeriodicSystem for LinearizedRotor<'_> {
         self.system
             .force_tangent_into(psi, &self.p, &self.pd, &mut self.tangent);
         let t = &self.tangent;
-        linear_matrix_from_tangents(&self.index, &self.mass_inv, &t.df_dp, &t.df_dpdot, a);
+        linear_matrix_from_tangents(&self.index, &self.mass_inv, t.df_dp(), t.df_dpdot(), a);
     }
 }
 

@@ -238,8 +238,8 @@ fn tangent_only_difference<T: Scalar>(
 ) -> f64 {
     let (_, a, b) = system.force_generic(psi, p, pd);
     system.force_tangent_into(psi, p, pd, out);
-    max_abs_diff(out.df_dp.as_slice(), a.as_slice())
-        .max(max_abs_diff(out.df_dpdot.as_slice(), b.as_slice()))
+    let (dp, dpd) = (out.df_dp().clone_owned(), out.df_dpdot().clone_owned());
+    max_abs_diff(dp.as_slice(), a.as_slice()).max(max_abs_diff(dpd.as_slice(), b.as_slice()))
 }
 
 #[test]

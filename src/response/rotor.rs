@@ -32,7 +32,7 @@ use crate::aero::strip::{
 };
 use crate::aero::strip_tangent::{local, section_loads_tangent, section_loads_tangent_at};
 use crate::scalar::Scalar;
-use nalgebra::{Const, DMatrix, DVector};
+use nalgebra::{Const, DMatrix, DMatrixView, DVector};
 use num_dual::{DualNum, DualVec};
 
 /// Rows of the field matrix.
@@ -620,13 +620,14 @@ impl<T: Scalar> RotorSystem<'_, T> {
 /// allocations of [`RotorSystem::force_generic`] from that loop.
 #[derive(Debug, Clone)]
 pub struct ForceTangent<T: Scalar = f64> {
-    /// ∂F/∂p (n × n).
-    pub df_dp: DMatrix<T>,
-    /// ∂F/∂ṗ (n × n).
-    pub df_dpdot: DMatrix<T>,
-    /// Stacked weighted load gradients over p and ṗ (4·points × n), see `force_generic`.
-    a_disp: DMatrix<T>,
-    a_rate: DMatrix<T>,
+    /// [∂F/∂p, ∂F/∂ṗ] side by side (n × 2n), so that both come from one product with the
+    /// stacked output shapes.
+    tangents: DMatrix<T>,
+    /// K̄(θ_c) (n × n).
+    kbar: DMatrix<T>,
+    /// The stacked weighted load gradients of `force_generic` over p and ṗ side by side:
+    /// [a_disp, a_rate] (4·points × 2n).
+    a: DMatrix<T>,
     /// Field values and rates at one point.
     y: DVector<T>,
     ydot: DVector<T>,
@@ -638,26 +639,38 @@ impl<T: Scalar> ForceTangent<T> {
         let n = system.model.labels.len();
         let rows = 4 * system.model.points.len();
         Self {
-            df_dp: DMatrix::zeros(n, n),
-            df_dpdot: DMatrix::zeros(n, n),
-            a_disp: DMatrix::zeros(rows, n),
-            a_rate: DMatrix::zeros(rows, n),
+            tangents: DMatrix::zeros(n, 2 * n),
+            kbar: DMatrix::zeros(n, n),
+            a: DMatrix::zeros(rows, 2 * n),
             y: DVector::zeros(row::COUNT),
             ydot: DVector::zeros(row::COUNT),
         }
     }
+
+    /// ∂F/∂p (n × n) of the last [`RotorSystem::force_tangent_into`].
+    pub fn df_dp(&self) -> DMatrixView<'_, T> {
+        self.tangents.columns(0, self.kbar.ncols())
+    }
+
+    /// ∂F/∂ṗ (n × n) of the last [`RotorSystem::force_tangent_into`].
+    pub fn df_dpdot(&self) -> DMatrixView<'_, T> {
+        let n = self.kbar.ncols();
+        self.tangents.columns(n, n)
+    }
 }
 
 impl<T: Scalar> RotorSystem<'_, T> {
-    /// ∂F/∂p and ∂F/∂ṗ of [`Self::force_generic`] without F, into `out`.
+    /// ∂F/∂p and ∂F/∂ṗ of [`Self::force_generic`] without F, into `out`
+    /// ([`ForceTangent::df_dp`], [`ForceTangent::df_dpdot`]).
     ///
     /// The linearized stability system needs only the tangents, at every RK4 stage point, so
     /// this skips what only F needs (K̄p, C̄ṗ, the centrifugal and propeller loads and their
     /// projection), computes sinψ and cosψ once per azimuth instead of twice per span point,
-    /// and allocates nothing (K̄ is interpolated straight into ∂F/∂p). Otherwise the operations
-    /// are those of `force_generic` in the same order, so the tangents are the same to the last
-    /// bit (tests/force_tangent.rs compares them). Terms added to `force_generic`'s tangents
-    /// must be added here too.
+    /// forms only the field rows the strip loads read, multiplies the stacked output shapes
+    /// with [a_disp, a_rate] in one product instead of two, and allocates nothing. Otherwise
+    /// the operations are those of `force_generic` in the same order, so the tangents are the
+    /// same to the last bit (tests/force_tangent.rs compares them). Terms added to
+    /// `force_generic`'s tangents must be added here too.
     pub fn force_tangent_into(
         &self,
         psi: f64,
@@ -665,28 +678,27 @@ impl<T: Scalar> RotorSystem<'_, T> {
         pdot: &DVector<T>,
         out: &mut ForceTangent<T>,
     ) {
+        let n = self.model.labels.len();
         let control = self.flight.control_pitch(psi);
         let (tc, _, _) = control;
-        // ∂F/∂p = −K̄(θ_c) + …, ∂F/∂ṗ = −C̄ + … (as `-kbar` and `-coriolis.clone()`).
-        self.model.stiffness.value_into(tc, &mut out.df_dp);
-        out.df_dp.neg_mut();
-        out.df_dpdot.copy_from(&self.model.coriolis);
-        out.df_dpdot.neg_mut();
+        // [∂F/∂p, ∂F/∂ṗ] = [−K̄(θ_c), −C̄] + … (as `-kbar` and `-coriolis.clone()`).
+        self.model.stiffness.value_into(tc, &mut out.kbar);
+        let (dp, dpd) = out.tangents.as_mut_slice().split_at_mut(n * n);
+        for (d, &k) in dp.iter_mut().zip(out.kbar.as_slice()) {
+            *d = -k;
+        }
+        for (d, &c) in dpd.iter_mut().zip(self.model.coriolis.as_slice()) {
+            *d = -c;
+        }
         let rows = 4 * self.model.points.len();
         // The strip loads' sin_cos of ψ (in T) and the inflow's (in f64): the same values as
         // `section_loads_tangent` and `flight_state_as` compute at every point.
         let sc = psi.sin_cos();
         let sc_t = T::from(psi).sin_cos();
-        let ForceTangent {
-            a_disp,
-            a_rate,
-            y,
-            ydot,
-            ..
-        } = out;
+        let ForceTangent { a, y, ydot, .. } = out;
+        let (a_disp, a_rate) = a.as_mut_slice().split_at_mut(n * rows);
         for (ip, pt) in self.model.points.iter().enumerate() {
-            pt.shapes.mul_to(p, y);
-            pt.shapes.mul_to(pdot, ydot);
+            Self::field_values(&pt.shapes, p, pdot, y, ydot);
             let kin = self.kinematics_as(pt, control, y, ydot, |v, _| v, |v| v);
             let (lambda, dlambda_dpsi) = self.flight.inflow.lambda_and_rate(pt.x, sc);
             let flight = FlightState {
@@ -704,20 +716,54 @@ impl<T: Scalar> RotorSystem<'_, T> {
             );
             Self::gradient_rows(pt, &lt.grad, 4 * ip, rows, a_disp, a_rate);
         }
-        T::gemm_acc(&mut out.df_dp, &self.out_shapes, &out.a_disp);
-        T::gemm_acc(&mut out.df_dpdot, &self.out_shapes, &out.a_rate);
+        T::gemm_acc(&mut out.tangents, &self.out_shapes, &out.a);
+    }
+
+    /// y = S p and ẏ = S ṗ on the field rows the strip kinematics read ([`DISP_ROWS`],
+    /// [`RATE_ROWS`]; the others are left as they are). The sums are those of `mul_to`
+    /// (nalgebra's matrix–vector product: the first column's term, then each further column's
+    /// term added, in column order), so the values are the same; one pass over S without the
+    /// per-column calls and the rows nobody reads.
+    fn field_values(
+        shapes: &DMatrix<T>,
+        p: &DVector<T>,
+        pdot: &DVector<T>,
+        y: &mut DVector<T>,
+        ydot: &mut DVector<T>,
+    ) {
+        let (ys, yds) = (y.as_mut_slice(), ydot.as_mut_slice());
+        let mut cols = shapes.as_slice().chunks_exact(shapes.nrows());
+        let Some(first) = cols.next() else {
+            ys.fill(T::zero());
+            yds.fill(T::zero());
+            return;
+        };
+        for r in DISP_ROWS {
+            ys[r] = first[r] * p[0];
+        }
+        for r in RATE_ROWS {
+            yds[r] = first[r] * pdot[0];
+        }
+        for (col, (&pj, &pdj)) in cols.zip(p.iter().zip(pdot.iter()).skip(1)) {
+            for r in DISP_ROWS {
+                ys[r] = col[r] * pj + ys[r];
+            }
+            for r in RATE_ROWS {
+                yds[r] = col[r] * pdj + yds[r];
+            }
+        }
     }
 
     /// Rows `base..base + 4` of the stacked gradients of [`Self::force_generic`]: w ∂l_o/∂p and
     /// w ∂l_o/∂ṗ at one point (the same loop as there), written into the column-major storage
-    /// of `a_disp` and `a_rate` (`rows` rows each).
+    /// (`rows` rows) of a_disp and a_rate.
     fn gradient_rows(
         pt: &SpanPoint<T>,
         grad: &[[T; NLOC]; 4],
         base: usize,
         rows: usize,
-        a_disp: &mut DMatrix<T>,
-        a_rate: &mut DMatrix<T>,
+        disp: &mut [T],
+        rate: &mut [T],
     ) {
         let g_disp: [[T; 4]; 5] = std::array::from_fn(|k| {
             let k = DISP_INPUTS[k];
@@ -726,7 +772,6 @@ impl<T: Scalar> RotorSystem<'_, T> {
         let g_rate: [[T; 4]; 5] =
             std::array::from_fn(|k| std::array::from_fn(|o| grad[o][local::U_DOT + k] * pt.weight));
         let nrows = pt.shapes.nrows();
-        let (disp, rate) = (a_disp.as_mut_slice(), a_rate.as_mut_slice());
         for (j, col) in pt.shapes.as_slice().chunks_exact(nrows).enumerate() {
             let mut ad = [T::zero(); 4];
             let mut ar = [T::zero(); 4];
