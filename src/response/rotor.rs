@@ -732,25 +732,30 @@ impl<T: Scalar> RotorSystem<'_, T> {
         ydot: &mut DVector<T>,
     ) {
         let (ys, yds) = (y.as_mut_slice(), ydot.as_mut_slice());
+        let (p, pdot) = (p.as_slice(), pdot.as_slice());
         let mut cols = shapes.as_slice().chunks_exact(shapes.nrows());
         let Some(first) = cols.next() else {
             ys.fill(T::zero());
             yds.fill(T::zero());
             return;
         };
-        for r in DISP_ROWS {
-            ys[r] = first[r] * p[0];
-        }
-        for r in RATE_ROWS {
-            yds[r] = first[r] * pdot[0];
-        }
-        for (col, (&pj, &pdj)) in cols.zip(p.iter().zip(pdot.iter()).skip(1)) {
-            for r in DISP_ROWS {
-                ys[r] = col[r] * pj + ys[r];
+        // The sums in locals (registers), written out once.
+        let mut d: [T; 6] = std::array::from_fn(|k| first[DISP_ROWS[k]] * p[0]);
+        let mut r: [T; 5] = std::array::from_fn(|k| first[RATE_ROWS[k]] * pdot[0]);
+        for (col, (&pj, &pdj)) in cols.zip(p.iter().zip(pdot).skip(1)) {
+            let col = &col[..row::COUNT];
+            for (dk, &row) in d.iter_mut().zip(&DISP_ROWS) {
+                *dk = col[row] * pj + *dk;
             }
-            for r in RATE_ROWS {
-                yds[r] = col[r] * pdj + yds[r];
+            for (rk, &row) in r.iter_mut().zip(&RATE_ROWS) {
+                *rk = col[row] * pdj + *rk;
             }
+        }
+        for (&v, &row) in d.iter().zip(&DISP_ROWS) {
+            ys[row] = v;
+        }
+        for (&v, &row) in r.iter().zip(&RATE_ROWS) {
+            yds[row] = v;
         }
     }
 
@@ -773,6 +778,7 @@ impl<T: Scalar> RotorSystem<'_, T> {
             std::array::from_fn(|k| std::array::from_fn(|o| grad[o][local::U_DOT + k] * pt.weight));
         let nrows = pt.shapes.nrows();
         for (j, col) in pt.shapes.as_slice().chunks_exact(nrows).enumerate() {
+            let col = &col[..row::COUNT];
             let mut ad = [T::zero(); 4];
             let mut ar = [T::zero(); 4];
             for k in 0..5 {

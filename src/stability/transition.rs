@@ -205,10 +205,31 @@ where
     Ok(())
 }
 
-/// y ← y + c·x (element-wise; nalgebra's `axpy` is for vectors only).
-fn axpy(y: &mut DMatrix<f64>, c: f64, x: &DMatrix<f64>) {
-    for (yi, xi) in y.as_mut_slice().iter_mut().zip(x.as_slice()) {
-        *yi += c * xi;
+/// y ← base + c·x (element-wise): a stage state in one pass, the same values as copying
+/// `base` and then adding c·x.
+fn stage_state(y: &mut DMatrix<f64>, base: &DMatrix<f64>, c: f64, x: &DMatrix<f64>) {
+    for ((yi, bi), xi) in y
+        .as_mut_slice()
+        .iter_mut()
+        .zip(base.as_slice())
+        .zip(x.as_slice())
+    {
+        *yi = bi + c * xi;
+    }
+}
+
+/// Φ ← Φ + w K1 + 2w K2 + 2w K3 + w K4 in one pass, added term by term in that order (the
+/// values of four successive element-wise axpy passes).
+fn rk4_update(phi: &mut DMatrix<f64>, w: f64, k: [&DMatrix<f64>; 4]) {
+    let phi = phi.as_mut_slice();
+    let len = phi.len();
+    let [k1, k2, k3, k4] = k.map(|m| &m.as_slice()[..len]);
+    let w2 = 2.0 * w;
+    for (i, p) in phi.iter_mut().enumerate() {
+        *p += w * k1[i];
+        *p += w2 * k2[i];
+        *p += w2 * k3[i];
+        *p += w * k4[i];
     }
 }
 
@@ -300,46 +321,34 @@ where
             ks1[k].gemm(1.0, &da0[k], &phi, 1.0);
         }
         // Stage 2 at ψ + h/2 from Y2 = Φ + h/2 K1.
-        y.copy_from(&phi);
-        axpy(&mut y, 0.5 * h, &k1);
+        stage_state(&mut y, &phi, 0.5 * h, &k1);
         stage(&mut k2, &ah, halfh, &y);
         for k in 0..np {
-            ys.copy_from(&s[k]);
-            axpy(&mut ys, 0.5 * h, &ks1[k]);
+            stage_state(&mut ys, &s[k], 0.5 * h, &ks1[k]);
             stage(&mut ks2[k], &ah, halfh, &ys);
             ks2[k].gemm(1.0, &dah[k], &y, 1.0);
         }
         // Stage 3 at ψ + h/2 from Y3 = Φ + h/2 K2.
-        y.copy_from(&phi);
-        axpy(&mut y, 0.5 * h, &k2);
+        stage_state(&mut y, &phi, 0.5 * h, &k2);
         stage(&mut k3, &ah, halfh, &y);
         for k in 0..np {
-            ys.copy_from(&s[k]);
-            axpy(&mut ys, 0.5 * h, &ks2[k]);
+            stage_state(&mut ys, &s[k], 0.5 * h, &ks2[k]);
             stage(&mut ks3[k], &ah, halfh, &ys);
             ks3[k].gemm(1.0, &dah[k], &y, 1.0);
         }
         // Stage 4 at ψ + h from Y4 = Φ + h K3.
-        y.copy_from(&phi);
-        axpy(&mut y, h, &k3);
+        stage_state(&mut y, &phi, h, &k3);
         stage(&mut k4, &a1, half1, &y);
         for k in 0..np {
-            ys.copy_from(&s[k]);
-            axpy(&mut ys, h, &ks3[k]);
+            stage_state(&mut ys, &s[k], h, &ks3[k]);
             stage(&mut ks4[k], &a1, half1, &ys);
             ks4[k].gemm(1.0, &da1[k], &y, 1.0);
         }
         // Update.
         let w = h / 6.0;
-        axpy(&mut phi, w, &k1);
-        axpy(&mut phi, 2.0 * w, &k2);
-        axpy(&mut phi, 2.0 * w, &k3);
-        axpy(&mut phi, w, &k4);
+        rk4_update(&mut phi, w, [&k1, &k2, &k3, &k4]);
         for k in 0..np {
-            axpy(&mut s[k], w, &ks1[k]);
-            axpy(&mut s[k], 2.0 * w, &ks2[k]);
-            axpy(&mut s[k], 2.0 * w, &ks3[k]);
-            axpy(&mut s[k], w, &ks4[k]);
+            rk4_update(&mut s[k], w, [&ks1[k], &ks2[k], &ks3[k], &ks4[k]]);
         }
         if phi
             .iter()
