@@ -815,12 +815,14 @@ pub fn linear_matrix_from_tangents<T: crate::scalar::Scalar>(
     let a = a.as_mut_slice();
     for (j, &cj) in index.iter().enumerate() {
         for (block, df) in [(0, &df_dp), (n, &df_dpdot)] {
+            let df_col = df.column(cj);
+            let df_col = df_col.as_slice();
             let start = (block + j) * dim + n;
             let col = &mut a[start..start + n];
             col.fill(T::zero());
-            for (k, &rk) in index.iter().enumerate() {
-                let d = df[(rk, cj)];
-                for (c, &mik) in col.iter_mut().zip(&m[k * n..(k + 1) * n]) {
+            for (mk, &rk) in m.chunks_exact(n).zip(index) {
+                let d = df_col[rk];
+                for (c, &mik) in col.iter_mut().zip(mk) {
                     *c += mik * d;
                 }
             }

@@ -777,21 +777,23 @@ impl<T: Scalar> RotorSystem<'_, T> {
         let g_rate: [[T; 4]; 5] =
             std::array::from_fn(|k| std::array::from_fn(|o| grad[o][local::U_DOT + k] * pt.weight));
         let nrows = pt.shapes.nrows();
-        for (j, col) in pt.shapes.as_slice().chunks_exact(nrows).enumerate() {
-            let col = &col[..row::COUNT];
-            let mut ad = [T::zero(); 4];
-            let mut ar = [T::zero(); 4];
-            for k in 0..5 {
-                let xd = col[DISP_ROWS[DISP_INPUTS[k]]];
-                let xr = col[RATE_ROWS[k]];
-                for o in 0..4 {
-                    ad[o] += g_disp[k][o] * xd;
-                    ar[o] += g_rate[k][o] * xr;
+        let shapes = pt.shapes.as_slice();
+        // One pass for the displacements and one for the rates (the same sums as the joint
+        // loop of `force_generic`): each pass's 20 gradients fit the registers.
+        let disp_rows: [usize; 5] = std::array::from_fn(|k| DISP_ROWS[DISP_INPUTS[k]]);
+        for (g, in_rows, out) in [(&g_disp, disp_rows, disp), (&g_rate, RATE_ROWS, rate)] {
+            for (j, col) in shapes.chunks_exact(nrows).enumerate() {
+                let col = &col[..row::COUNT];
+                let mut acc = [T::zero(); 4];
+                for (gk, &r) in g.iter().zip(&in_rows) {
+                    let x = col[r];
+                    for o in 0..4 {
+                        acc[o] += gk[o] * x;
+                    }
                 }
+                let at = j * rows + base;
+                out[at..at + 4].copy_from_slice(&acc);
             }
-            let at = j * rows + base;
-            disp[at..at + 4].copy_from_slice(&ad);
-            rate[at..at + 4].copy_from_slice(&ar);
         }
     }
 }

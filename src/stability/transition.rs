@@ -198,11 +198,18 @@ where
                 found: if m.nrows() != n { m.nrows() } else { m.ncols() },
             });
         }
-        if m.iter().any(|x| !x.is_finite()) {
+        if !all_finite(m) {
             return Err(StabilityError::NonFinite { psi });
         }
     }
     Ok(())
+}
+
+/// Every entry finite, over the contiguous storage: a branch-free pass the compiler
+/// vectorizes (the matrix iterator's per-entry stride bookkeeping cost more than the test; this
+/// runs on A(ψ) and Φ at every step).
+fn all_finite(m: &DMatrix<f64>) -> bool {
+    m.as_slice().iter().fold(true, |ok, x| ok & x.is_finite())
 }
 
 /// y ← base + c·x (element-wise): a stage state in one pass, the same values as copying
@@ -350,11 +357,7 @@ where
         for k in 0..np {
             rk4_update(&mut s[k], w, [&ks1[k], &ks2[k], &ks3[k], &ks4[k]]);
         }
-        if phi
-            .iter()
-            .chain(s.iter().flat_map(|m| m.iter()))
-            .any(|x| !x.is_finite())
-        {
+        if !all_finite(&phi) || !s.iter().all(all_finite) {
             return Err(StabilityError::NonFinite { psi: psi + h });
         }
         // A(ψ + h) is the next step's A(ψ).
