@@ -807,12 +807,18 @@ pub fn linear_matrix_from_tangents<T: crate::scalar::Scalar>(
     let dim = 2 * n;
     assert_eq!(a.shape(), (dim, dim), "A(ψ) must be 2n × 2n");
     assert_eq!(mass_inv.shape(), (n, n), "M̄_SS⁻¹ must be n × n");
-    a.rows_mut(0, n).fill(T::zero());
-    for i in 0..n {
-        a[(i, n + i)] = T::one();
+    if n == 0 {
+        return;
     }
     let m = mass_inv.as_slice();
     let a = a.as_mut_slice();
+    // The top rows [0, I], column by column over the storage.
+    for (c, col) in a.chunks_exact_mut(dim).enumerate() {
+        col[..n].fill(T::zero());
+        if c >= n {
+            col[c - n] = T::one();
+        }
+    }
     for (j, &cj) in index.iter().enumerate() {
         for (block, df) in [(0, &df_dp), (n, &df_dpdot)] {
             let df_col = df.column(cj);
