@@ -275,9 +275,14 @@ fn stage(out: &mut DMatrix<f64>, a: &DMatrix<f64>, half: Option<usize>, y: &DMat
         out.gemm(1.0, a, y, 0.0);
         return;
     };
-    for j in 0..2 * n {
-        for i in 0..n {
-            out[(i, j)] = y[(n + i, j)] + 0.0;
+    let dim = 2 * n;
+    for (o, yc) in out
+        .as_mut_slice()
+        .chunks_exact_mut(dim)
+        .zip(y.as_slice().chunks_exact(dim))
+    {
+        for (oi, yi) in o[..n].iter_mut().zip(&yc[n..]) {
+            *oi = yi + 0.0;
         }
     }
     out.rows_mut(n, n).gemm(1.0, &a.rows(n, n), y, 0.0);
