@@ -1,8 +1,10 @@
 //! The rotor force F(ψ, p, ṗ) with its exact tangents ∂F/∂p, ∂F/∂ṗ, hand-chained
-//! (`force_tangent`, what the FET and the Floquet analysis use) against the eleven-component
-//! dual reference (`force_tangent_dual_reference`), and F alone (`force_value`), at the converged
-//! trim of the paper's case (examples/optimization_uncoupled.json at (15°, 30°, 15°), μ = 0.3,
-//! 8 modes, 20 span points, ψ = 1.1), the same state as benches/response_parts.rs.
+//! (`force_tangent`, what the FET uses) against the eleven-component dual reference
+//! (`force_tangent_dual_reference`), the tangents alone into reused buffers
+//! (`force_tangent_only`, what the Floquet analysis uses), and F alone (`force_value`), at the
+//! converged trim of the paper's case (examples/optimization_uncoupled.json at
+//! (15°, 30°, 15°), μ = 0.3, 8 modes, 20 span points, ψ = 1.1), the same state as
+//! benches/response_parts.rs.
 //!
 //! `pitch_value_f64` / `pitch_value_dual`: the pitch interpolant K̄(θ_c) alone at the control
 //! pitch of ψ = 1.1 (8 × 8, 17 nodes), in f64 and in Dual64 (nodal values and θ with tangents);
@@ -11,7 +13,7 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use num_dual::Dual64;
 use rotoropt::analysis::{flight_condition, modal_model_with_parts, trimmed_response};
-use rotoropt::response::rotor::RotorSystem;
+use rotoropt::response::rotor::{ForceTangent, RotorSystem};
 use rotoropt::spec::analysis::case_from_job;
 mod common;
 
@@ -36,6 +38,12 @@ fn bench(c: &mut Criterion) {
     });
     g.bench_function("force_tangent", |b| {
         b.iter(|| system.force_generic(black_box(psi), &p, &pd))
+    });
+    // The stability path's tangents only, into reused buffers (what the Floquet transition
+    // evaluates at every RK4 stage point).
+    let mut tangent = ForceTangent::new(&system);
+    g.bench_function("force_tangent_only", |b| {
+        b.iter(|| system.force_tangent_into(black_box(psi), &p, &pd, &mut tangent))
     });
     g.bench_function("force_tangent_dual_reference", |b| {
         b.iter(|| system.force_generic_dual_reference(black_box(psi), &p, &pd))

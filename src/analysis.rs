@@ -819,19 +819,58 @@ pub fn linear_matrix_from_tangents<T: crate::scalar::Scalar>(
             col[c - n] = T::one();
         }
     }
+    // The usual sizes with the column sum in registers (the same sums).
+    let column: fn(&[T], &[usize], &[T], &mut [T]) = match n {
+        1 => mass_inv_column::<T, 1>,
+        2 => mass_inv_column::<T, 2>,
+        3 => mass_inv_column::<T, 3>,
+        4 => mass_inv_column::<T, 4>,
+        5 => mass_inv_column::<T, 5>,
+        6 => mass_inv_column::<T, 6>,
+        7 => mass_inv_column::<T, 7>,
+        8 => mass_inv_column::<T, 8>,
+        _ => mass_inv_column_any::<T>,
+    };
     for (j, &cj) in index.iter().enumerate() {
         for (block, df) in [(0, &df_dp), (n, &df_dpdot)] {
             let df_col = df.column(cj);
-            let df_col = df_col.as_slice();
             let start = (block + j) * dim + n;
-            let col = &mut a[start..start + n];
-            col.fill(T::zero());
-            for (mk, &rk) in m.chunks_exact(n).zip(index) {
-                let d = df_col[rk];
-                for (c, &mik) in col.iter_mut().zip(mk) {
-                    *c += mik * d;
-                }
-            }
+            column(m, index, df_col.as_slice(), &mut a[start..start + n]);
+        }
+    }
+}
+
+/// out = Σ_k M̄⁻¹[:, k] ∂F[s_k, ·] for one tangent column `df_col` (N stability modes, `m` the
+/// column-major M̄_SS⁻¹), accumulated from zero over k in order, in a fixed-size local array
+/// that the compiler keeps in registers (this runs 2N times at every RK4 stage point).
+fn mass_inv_column<T: crate::scalar::Scalar, const N: usize>(
+    m: &[T],
+    index: &[usize],
+    df_col: &[T],
+    out: &mut [T],
+) {
+    let mut acc = [T::zero(); N];
+    for (mk, &rk) in m.chunks_exact(N).zip(index) {
+        let d = df_col[rk];
+        for (c, &mik) in acc.iter_mut().zip(mk) {
+            *c += mik * d;
+        }
+    }
+    out.copy_from_slice(&acc);
+}
+
+/// [`mass_inv_column`] for any number of stability modes, accumulated in `out` itself.
+fn mass_inv_column_any<T: crate::scalar::Scalar>(
+    m: &[T],
+    index: &[usize],
+    df_col: &[T],
+    out: &mut [T],
+) {
+    out.fill(T::zero());
+    for (mk, &rk) in m.chunks_exact(out.len()).zip(index) {
+        let d = df_col[rk];
+        for (c, &mik) in out.iter_mut().zip(mk) {
+            *c += mik * d;
         }
     }
 }
