@@ -820,7 +820,7 @@ pub fn linear_matrix_from_tangents<T: crate::scalar::Scalar>(
         }
     }
     // The usual sizes with the column sum in registers (the same sums).
-    let column: fn(&[T], &[usize], &[T], &mut [T]) = match n {
+    let column: MassInvColumn<T> = match n {
         1 => mass_inv_column::<T, 1>,
         2 => mass_inv_column::<T, 2>,
         3 => mass_inv_column::<T, 3>,
@@ -839,6 +839,9 @@ pub fn linear_matrix_from_tangents<T: crate::scalar::Scalar>(
         }
     }
 }
+
+/// One column of M̄⁻¹∂F|_SS: (M̄_SS⁻¹, stability index, tangent column, output).
+type MassInvColumn<T> = fn(&[T], &[usize], &[T], &mut [T]);
 
 /// out = Σ_k M̄⁻¹[:, k] ∂F[s_k, ·] for one tangent column `df_col` (N stability modes, `m` the
 /// column-major M̄_SS⁻¹), accumulated from zero over k in order, in a fixed-size local array
