@@ -1,0 +1,492 @@
+//! Moderate-deflection (Hodges–Dowell) terms of the modal equations (PHYSICS.md §3.7, §3.3
+//! Option A, in its elastic-axial-variable form).
+//!
+//! The linear model ([`super::rotor`]) is Option B: K̄(θ_c) holds the linear structure at the
+//! control pitch and the centrifugal tension T₀ = ∫ m x dx. With
+//! `settings.structure = "moderate_deflection"` [PROJECT CHOICE] the modal force gains, at each
+//! span point (weight w, section pitch θ = θ_c + θ_b), the second-order terms of the two
+//! sources §3.7 names:
+//!
+//! **Bending with the elastic twist inside the curvatures.** θ₁ = θ + φ in e5, e6 of §0.4, so
+//! U_e = ∫ ½ eᵀ K_sec e gains, to third order in the deflections, ΔU = φ (−M_f κ_b + M_l κ_a) with
+//!
+//! ```text
+//! κ_a = w″cosθ − v″sinθ,   κ_b = v″cosθ + w″sinθ       (the linear curvatures' bending parts)
+//! M_f = K_sec[5,:] e_lin,  M_l = K_sec[6,:] e_lin       (linear moment resultants, shear included)
+//! F −= w ∇_p ΔU                                         (exact gradient; ∇²ΔU for the tangent)
+//! ```
+//!
+//! ∂ΔU/∂φ = −(M_f κ_b − M_l κ_a) ≈ −(EI_f − EI_l) κ_f κ_l is the classical bending–torsion
+//! coupling moment of HD74; the other parts of ∇ΔU are its flap and lag counterparts.
+//!
+//! **Axial loads acting through the total axial displacement** u = u_e + u_fs,
+//! u_fs = −½ pᵀA(x)p ([`crate::blade::moderate`]), δu = δu_e − (A p)ᵀδp:
+//!
+//! ```text
+//! F += w [ −(p_x + 2m v̇) A p        tension of the axial aerodynamic and Coriolis loads
+//!          + 2m (pᵀA ṗ) S_vᵀ          lag Coriolis load −2m u̇_fs (the flap–lag Coriolis coupling)
+//!          + m u_fs S_uᵀ ]            centrifugal load on the foreshortening, axial equation
+//! ```
+//!
+//! The tension of the centrifugal load m x is K̄'s T₀ already, and its virtual work on δu_e is
+//! the linear load; these two are not added again (§3.3: include them once). The Coriolis pair
+//! is gyroscopic: ṗᵀ(−2m v̇ A p + 2m (pᵀAṗ) S_vᵀ) = 0 exactly, as the test checks.
+//!
+//! Ordering (deflections ε, u_e ε²): terms of the equations up to second order are kept. The
+//! third-order tension parts m(u_e + u_fs) and −m ü, the fourth-order ½ΔeᵀK_secΔe, the φ′γ parts
+//! of θ₁′γ and the trapeze term are dropped (§3.7 calls the last two optional, each below about
+//! 1 %). The hub loads' force summation ([`crate::loads::force_summation`]) takes u_fs, u̇_fs
+//! and ü_fs into the section position and acceleration.
+
+use crate::scalar::Scalar;
+use nalgebra::{DMatrix, DVector};
+use serde::{Deserialize, Serialize};
+
+use super::rotor::row;
+
+/// Which structural model the response uses (§3.3, §3.7) [PROJECT CHOICE].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StructuralModel {
+    /// Option B: linear structure with the explicit centrifugal tension.
+    Linear,
+    /// Option A: the linear structure plus the second-order terms of the module docs (the
+    /// default: the paper's UMARC-type analysis has them, and with them the θ₁ sweeps follow
+    /// the paper's Figs 6–8 and 10 under one reading of the coupling signs,
+    /// docs/forward_flight.md).
+    #[default]
+    ModerateDeflection,
+}
+
+/// The design-dependent data of the moderate-deflection terms at one span point.
+#[derive(Debug, Clone)]
+pub struct ModeratePoint<T: Scalar = f64> {
+    /// Pitch-free parts of the moment resultants per modal coordinate (2 × n):
+    /// rows K_sec[5,:]·E₀Φ and K_sec[6,:]·E₀Φ ([`crate::blade::BladeModel::pitch_free_strains_of`]).
+    pub moment_shapes: DMatrix<T>,
+    /// (K55, K56, K66), the bending block of K_sec at the point.
+    pub bending: [T; 3],
+    /// The foreshortening matrix A(x) in modal coordinates (n × n, symmetric).
+    pub foreshortening: DMatrix<T>,
+}
+
+/// The foreshortening of one point at one state, for the force summation.
+#[derive(Debug, Clone)]
+pub struct Foreshortening<T: Scalar = f64> {
+    /// u_fs = −½ pᵀA p.
+    pub u: T,
+    /// u̇_fs = −pᵀA ṗ.
+    pub u_dot: T,
+    /// ṗᵀA ṗ, so that ü_fs = −(ṗᵀA ṗ + (A p)ᵀ p̈).
+    pub pdot_a_pdot: T,
+    /// A p.
+    pub a_p: DVector<T>,
+}
+
+impl<T: Scalar> Foreshortening<T> {
+    /// ü_fs for the modal accelerations p̈.
+    pub fn u_ddot(&self, pddot: &DVector<T>) -> T {
+        -(self.pdot_a_pdot + self.a_p.dot(pddot))
+    }
+}
+
+/// Reusable n-vectors of one force evaluation (no allocation per span point).
+#[derive(Debug, Clone)]
+pub struct Workspace<T: Scalar = f64> {
+    ka: DVector<T>,
+    kb: DVector<T>,
+    r5: DVector<T>,
+    r6: DVector<T>,
+    x: DVector<T>,
+    a_p: DVector<T>,
+    a_pdot: DVector<T>,
+    s_phi: DVector<T>,
+    s_v: DVector<T>,
+    s_u: DVector<T>,
+    /// The tangents' low-rank factors of every span point, ∂F/∂p += L_p R_p and
+    /// ∂F/∂ṗ += L_v R_v ([`P_RANK`], [`V_RANK`] columns per point), applied as one product each
+    /// by [`Self::finish_tangents`] instead of eleven rank-one updates per point.
+    l_p: DMatrix<T>,
+    r_p: DMatrix<T>,
+    l_v: DMatrix<T>,
+    r_v: DMatrix<T>,
+}
+
+/// Rank of one point's ∂F/∂p factor (module docs: the Hessian of ΔU, the tension, the lag
+/// Coriolis and the axial terms), and of its ∂F/∂ṗ factor.
+const P_RANK: usize = 9;
+const V_RANK: usize = 3;
+
+impl<T: Scalar> Workspace<T> {
+    /// Buffers for n modes and the tangent factors of `points` span points (0 if only forces
+    /// are evaluated).
+    pub fn new(n: usize, points: usize) -> Self {
+        let z = DVector::<T>::zeros(n);
+        Self {
+            l_p: DMatrix::zeros(n, P_RANK * points),
+            r_p: DMatrix::zeros(P_RANK * points, n),
+            l_v: DMatrix::zeros(n, V_RANK * points),
+            r_v: DMatrix::zeros(V_RANK * points, n),
+            ka: z.clone(),
+            kb: z.clone(),
+            r5: z.clone(),
+            r6: z.clone(),
+            x: z.clone(),
+            a_p: z.clone(),
+            a_pdot: z.clone(),
+            s_phi: z.clone(),
+            s_v: z.clone(),
+            s_u: z,
+        }
+    }
+
+    /// ∂F/∂p += L_p R_p and ∂F/∂ṗ += L_v R_v over every point's factors.
+    pub fn finish_tangents(&self, df_dp: &mut DMatrix<T>, df_dpdot: &mut DMatrix<T>) {
+        T::gemm_acc(df_dp, &self.l_p, &self.r_p);
+        T::gemm_acc(df_dpdot, &self.l_v, &self.r_v);
+    }
+}
+
+/// The scalars of one point at one state (the vectors are in the [`Workspace`]).
+#[derive(Debug, Clone, Copy)]
+struct PointScalars<T> {
+    phi: T,
+    kappa_a: T,
+    kappa_b: T,
+    m_f: T,
+    m_l: T,
+    /// h = −M_f κ_b + M_l κ_a, so that ΔU = φ h.
+    h: T,
+}
+
+/// One span point's inputs: its field matrix (10 × n), mass, weight and section pitch.
+#[derive(Debug, Clone, Copy)]
+pub struct PointInput<'a, T: Scalar> {
+    pub shapes: &'a DMatrix<T>,
+    pub mass: f64,
+    pub weight: f64,
+    /// θ = θ_c + θ_b at the point.
+    pub theta: T,
+}
+
+/// Σ_i shapes[(r, i)] p_i without forming the row.
+#[inline]
+fn row_dot<T: Scalar>(shapes: &DMatrix<T>, r: usize, p: &DVector<T>) -> T {
+    let mut acc = T::zero();
+    for (i, &pi) in p.as_slice().iter().enumerate() {
+        acc += shapes[(r, i)] * pi;
+    }
+    acc
+}
+
+/// Column `c` of `l` := a and row `c` of `r` := s·b (one rank-one term of a factor pair).
+#[inline]
+fn set_term<T: Scalar>(
+    l: &mut DMatrix<T>,
+    r: &mut DMatrix<T>,
+    c: usize,
+    a: &DVector<T>,
+    s: T,
+    b: &DVector<T>,
+) {
+    let n = a.len();
+    l.as_mut_slice()[c * n..(c + 1) * n].copy_from_slice(a.as_slice());
+    let k = r.nrows();
+    let rs = r.as_mut_slice();
+    for (j, &bj) in b.as_slice().iter().enumerate() {
+        rs[j * k + c] = s * bj;
+    }
+}
+
+impl<T: Scalar> ModeratePoint<T> {
+    /// The scalars of the point at p, A p into `ws`, and ∇h = X into `ws.x`; with `full` also
+    /// A ṗ and the pitch-dependent vectors ka, kb, R5, R6 the tangent needs.
+    ///
+    /// With R5 = ms₀ + K55 ka + K56 kb, R6 = ms₁ + K56 ka + K66 kb (ms the pitch-free moment
+    /// shapes) and ka = c S_w″ − s S_v″, kb = c S_v″ + s S_w″, X = −κ_b R5 − M_f kb + κ_a R6 + M_l ka
+    /// is a combination of the four fixed vectors ms₀, ms₁, S_w″, S_v″ with scalar
+    /// coefficients, so the force needs only their dot products with p.
+    fn prepare(
+        &self,
+        input: &PointInput<'_, T>,
+        p: &DVector<T>,
+        pdot: &DVector<T>,
+        ws: &mut Workspace<T>,
+        full: bool,
+    ) -> PointScalars<T> {
+        let sh = input.shapes;
+        let (s, c) = input.theta.sin_cos();
+        let [k55, k56, k66] = self.bending;
+        let ms = &self.moment_shapes;
+        let (v2, w2, phi) = (
+            row_dot(sh, row::V_XX, p),
+            row_dot(sh, row::W_XX, p),
+            row_dot(sh, row::PHI, p),
+        );
+        let (m0, m1) = (row_dot(ms, 0, p), row_dot(ms, 1, p));
+        let kappa_a = w2 * c - v2 * s;
+        let kappa_b = v2 * c + w2 * s;
+        let m_f = m0 + kappa_a * k55 + kappa_b * k56;
+        let m_l = m1 + kappa_a * k56 + kappa_b * k66;
+        // X = α₀ ms₀ + α₁ ms₁ + β_a ka + β_b kb.
+        let (alpha0, alpha1) = (-kappa_b, kappa_a);
+        let beta_a = -(kappa_b * k55) + kappa_a * k56 + m_l;
+        let beta_b = -(kappa_b * k56) + kappa_a * k66 - m_f;
+        let (on_w2, on_v2) = (beta_a * c + beta_b * s, beta_b * c - beta_a * s);
+        for i in 0..p.len() {
+            ws.x[i] = alpha0 * ms[(0, i)]
+                + alpha1 * ms[(1, i)]
+                + on_w2 * sh[(row::W_XX, i)]
+                + on_v2 * sh[(row::V_XX, i)];
+        }
+        self.foreshortening.mul_to(p, &mut ws.a_p);
+        if full {
+            self.foreshortening.mul_to(pdot, &mut ws.a_pdot);
+            for i in 0..p.len() {
+                let (sv2, sw2) = (sh[(row::V_XX, i)], sh[(row::W_XX, i)]);
+                let ka = sw2 * c - sv2 * s;
+                let kb = sv2 * c + sw2 * s;
+                ws.ka[i] = ka;
+                ws.kb[i] = kb;
+                ws.r5[i] = ms[(0, i)] + ka * k55 + kb * k56;
+                ws.r6[i] = ms[(1, i)] + ka * k56 + kb * k66;
+            }
+        }
+        PointScalars {
+            phi,
+            kappa_a,
+            kappa_b,
+            m_f,
+            m_l,
+            h: -(m_f * kappa_b) + m_l * kappa_a,
+        }
+    }
+
+    /// ΔU = φ h at the point (per unit length), for the energy checks.
+    pub fn energy(&self, input: &PointInput<'_, T>, p: &DVector<T>, ws: &mut Workspace<T>) -> T {
+        let sc = self.prepare(input, p, p, ws, false);
+        sc.phi * sc.h
+    }
+
+    /// F += the point's moderate-deflection terms (module docs) at (p, ṗ); `p_x` is the axial
+    /// aerodynamic load there. [`Self::foreshortening_of`] then gives this state's
+    /// foreshortening for the force summation.
+    #[allow(clippy::too_many_arguments)]
+    pub fn add_force(
+        &self,
+        f: &mut DVector<T>,
+        input: &PointInput<'_, T>,
+        p: &DVector<T>,
+        pdot: &DVector<T>,
+        v_dot: T,
+        p_x: T,
+        ws: &mut Workspace<T>,
+    ) {
+        let sc = self.prepare(input, p, pdot, ws, false);
+        self.add_prepared_force(f, input, p, pdot, v_dot, p_x, ws, sc);
+    }
+
+    /// The force part, with `ws` holding this point's [`Self::prepare`]d vectors.
+    #[allow(clippy::too_many_arguments)]
+    fn add_prepared_force(
+        &self,
+        f: &mut DVector<T>,
+        input: &PointInput<'_, T>,
+        p: &DVector<T>,
+        pdot: &DVector<T>,
+        v_dot: T,
+        p_x: T,
+        ws: &Workspace<T>,
+        sc: PointScalars<T>,
+    ) {
+        let (w, m) = (input.weight, input.mass);
+        let sh = input.shapes;
+        // A is symmetric: u̇_fs = −pᵀA ṗ = −ṗᵀ(A p).
+        let u_fs = p.dot(&ws.a_p) * (-0.5);
+        let u_fs_dot = -pdot.dot(&ws.a_p);
+        let tension = (p_x + v_dot * (2.0 * m)) * w;
+        let lag = u_fs_dot * (-2.0 * m * w);
+        let axial = u_fs * (m * w);
+        let (h_w, phi_w) = (sc.h * w, sc.phi * w);
+        for i in 0..f.len() {
+            f[i] += -(h_w * sh[(row::PHI, i)]) - phi_w * ws.x[i] - tension * ws.a_p[i]
+                + lag * sh[(row::V, i)]
+                + axial * sh[(row::U, i)];
+        }
+    }
+
+    /// The foreshortening at the state of the last [`Self::add_force`] with this `ws`.
+    pub fn foreshortening_of(
+        &self,
+        p: &DVector<T>,
+        pdot: &DVector<T>,
+        ws: &Workspace<T>,
+    ) -> Foreshortening<T> {
+        Foreshortening {
+            u: p.dot(&ws.a_p) * (-0.5),
+            u_dot: -pdot.dot(&ws.a_p),
+            pdot_a_pdot: pdot.dot(&(&self.foreshortening * pdot)),
+            a_p: ws.a_p.clone(),
+        }
+    }
+
+    /// [`Self::add_force`] and the point's tangent factors in slot `slot` of `ws`
+    /// ([`Self::add_tangent`]); `dpx_dp`, `dpx_dpdot` are w·∂p_x/∂p and w·∂p_x/∂ṗ (the
+    /// weighted axial-load gradients the strip tangent already gives).
+    #[allow(clippy::too_many_arguments)]
+    pub fn add_force_and_tangent(
+        &self,
+        f: &mut DVector<T>,
+        df_dp: &mut DMatrix<T>,
+        slot: usize,
+        input: &PointInput<'_, T>,
+        p: &DVector<T>,
+        pdot: &DVector<T>,
+        v_dot: T,
+        p_x: T,
+        dpx_dp: &DVector<T>,
+        dpx_dpdot: &DVector<T>,
+        ws: &mut Workspace<T>,
+    ) {
+        let sc = self.prepare(input, p, pdot, ws, true);
+        self.add_prepared_force(f, input, p, pdot, v_dot, p_x, ws, sc);
+        self.prepared_tangent(df_dp, slot, input, p, v_dot, p_x, dpx_dp, dpx_dpdot, ws);
+    }
+
+    /// The tangents of the point's terms alone (no F): the full-rank tension part is added to
+    /// `df_dp` here, the low-rank rest goes to slot `slot` of `ws`, and
+    /// [`Workspace::finish_tangents`] adds every point's factors at the end. Arguments as
+    /// [`Self::add_force_and_tangent`].
+    #[allow(clippy::too_many_arguments)]
+    pub fn add_tangent(
+        &self,
+        df_dp: &mut DMatrix<T>,
+        slot: usize,
+        input: &PointInput<'_, T>,
+        p: &DVector<T>,
+        pdot: &DVector<T>,
+        v_dot: T,
+        p_x: T,
+        dpx_dp: &DVector<T>,
+        dpx_dpdot: &DVector<T>,
+        ws: &mut Workspace<T>,
+    ) {
+        self.prepare(input, p, pdot, ws, true);
+        self.prepared_tangent(df_dp, slot, input, p, v_dot, p_x, dpx_dp, dpx_dpdot, ws);
+    }
+
+    /// The tangent part, with `ws` holding this point's [`Self::prepare`]d vectors.
+    #[allow(clippy::too_many_arguments)]
+    fn prepared_tangent(
+        &self,
+        df_dp: &mut DMatrix<T>,
+        slot: usize,
+        input: &PointInput<'_, T>,
+        p: &DVector<T>,
+        v_dot: T,
+        p_x: T,
+        dpx_dp: &DVector<T>,
+        dpx_dpdot: &DVector<T>,
+        ws: &mut Workspace<T>,
+    ) {
+        let sh = input.shapes;
+        let (w, m) = (input.weight, input.mass);
+        let phi = row_dot(sh, row::PHI, p);
+        for i in 0..p.len() {
+            ws.s_phi[i] = sh[(row::PHI, i)];
+            ws.s_v[i] = sh[(row::V, i)];
+            ws.s_u[i] = sh[(row::U, i)];
+        }
+        // The tension of the axial loads, −w (p_x + 2m v̇) A: full rank, added directly.
+        let tension = (p_x + v_dot * (2.0 * m)) * w;
+        for (d, &a) in df_dp.iter_mut().zip(self.foreshortening.iter()) {
+            *d -= a * tension;
+        }
+        let neg_w = T::from(-w);
+        let pw = phi * w;
+        let two_mw = T::from(2.0 * m * w);
+        let Workspace {
+            ka,
+            kb,
+            r5,
+            r6,
+            x,
+            a_p,
+            a_pdot,
+            s_phi,
+            s_v,
+            s_u,
+            l_p,
+            r_p,
+            l_v,
+            r_v,
+        } = ws;
+        let c = P_RANK * slot;
+        // −w ∇²ΔU = −w [S_φ Xᵀ + X S_φᵀ + φ(−R5 kbᵀ − kb R5ᵀ + R6 kaᵀ + ka R6ᵀ)].
+        set_term(l_p, r_p, c, s_phi, neg_w, x);
+        set_term(l_p, r_p, c + 1, x, neg_w, s_phi);
+        set_term(l_p, r_p, c + 2, r5, pw, kb);
+        set_term(l_p, r_p, c + 3, kb, pw, r5);
+        set_term(l_p, r_p, c + 4, r6, -pw, ka);
+        set_term(l_p, r_p, c + 5, ka, -pw, r6);
+        // Tension's load gradient −A p ⊗ w∂p_x/∂p; lag Coriolis 2m w S_v (Aṗ)ᵀ; axial
+        // −m w S_u (A p)ᵀ.
+        set_term(l_p, r_p, c + 6, a_p, T::from(-1.0), dpx_dp);
+        set_term(l_p, r_p, c + 7, s_v, two_mw, a_pdot);
+        set_term(l_p, r_p, c + 8, s_u, T::from(-m * w), a_p);
+        // ∂/∂ṗ: −A p ⊗ (w∂p_x/∂ṗ + 2m w S_v) + 2m w S_v (A p)ᵀ.
+        let c = V_RANK * slot;
+        set_term(l_v, r_v, c, a_p, T::from(-1.0), dpx_dpdot);
+        set_term(l_v, r_v, c + 1, a_p, -two_mw, s_v);
+        set_term(l_v, r_v, c + 2, s_v, two_mw, a_p);
+    }
+}
+
+impl ModeratePoint<f64> {
+    /// ∂F/∂θ_c of the point's terms at (p, ṗ) (the section pitch θ = θ_c + θ_b), with
+    /// `dpx_dx` the point's ∂p_x/∂x_k (unweighted): out[:, k] += −w ∂p_x/∂x_k A p for every k,
+    /// and out[:, k] += dθ_c/dx_k · (−w ∂∇ΔU/∂θ) for the three controls (`dtheta`).
+    pub fn add_trim_tangent(
+        &self,
+        out: &mut DMatrix<f64>,
+        input: &PointInput<'_, f64>,
+        p: &DVector<f64>,
+        dpx_dx: &[f64; 6],
+        dtheta: [f64; 3],
+        ws: &mut Workspace<f64>,
+    ) {
+        let sc = self.prepare(input, p, p, ws, true);
+        let w = input.weight;
+        let sh = input.shapes;
+        let [k55, k56, k66] = self.bending;
+        let n = p.len();
+        // θ-derivatives: ka′ = −kb, kb′ = ka, R5′ = −K55 kb + K56 ka, R6′ = −K56 kb + K66 ka,
+        // κ_a′ = −κ_b, κ_b′ = κ_a.
+        let r5p = |i: usize| -k55 * ws.kb[i] + k56 * ws.ka[i];
+        let r6p = |i: usize| -k56 * ws.kb[i] + k66 * ws.ka[i];
+        let mf_p: f64 = (0..n).map(|i| r5p(i) * p[i]).sum();
+        let ml_p: f64 = (0..n).map(|i| r6p(i) * p[i]).sum();
+        let (ka_s, kb_s) = (sc.kappa_a, sc.kappa_b);
+        let (mf, ml) = (sc.m_f, sc.m_l);
+        // h = −M_f κ_b + M_l κ_a.
+        let h_p = -mf_p * kb_s - mf * ka_s + ml_p * ka_s - ml * kb_s;
+        for i in 0..n {
+            // X = −κ_b R5 − M_f kb + κ_a R6 + M_l ka, differentiated term by term.
+            let x_p = -ka_s * ws.r5[i]
+                - kb_s * r5p(i)
+                - mf_p * ws.kb[i]
+                - mf * ws.ka[i]
+                - kb_s * ws.r6[i]
+                + ka_s * r6p(i)
+                + ml_p * ws.ka[i]
+                - ml * ws.kb[i];
+            let d_force = -w * (h_p * sh[(row::PHI, i)] + sc.phi * x_p);
+            for (k, &dk) in dtheta.iter().enumerate() {
+                out[(i, k)] += d_force * dk;
+            }
+            for (k, &dp) in dpx_dx.iter().enumerate() {
+                out[(i, k)] -= w * dp * ws.a_p[i];
+            }
+        }
+    }
+}
