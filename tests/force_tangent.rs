@@ -248,7 +248,23 @@ fn tangent_only_difference<T: Scalar>(
 
 #[test]
 fn tangent_only_force_equals_force_generic() {
-    let (case, model) = paper_model();
+    tangent_only_force_equals_force_generic_for("linear");
+}
+
+#[test]
+fn tangent_only_force_equals_force_generic_moderate_deflection() {
+    tangent_only_force_equals_force_generic_for("moderate_deflection");
+}
+
+fn tangent_only_force_equals_force_generic_for(structure: &str) {
+    let mut doc = job();
+    doc["settings"]["structure"] = json!(structure);
+    let (_, case, _) = case_from_job(&doc).unwrap();
+    let (model, _, _) = modal_model_with_parts(&case.blade, &case.settings).unwrap();
+    assert_eq!(
+        model.points.iter().any(|pt| pt.moderate.is_some()),
+        structure == "moderate_deflection"
+    );
     let n = model.labels.len();
     let lifted: ModalModel<Dual64> = ModalTangent::lift(&model, None);
     let mut rng = Lcg(0x7a46_e417);
@@ -282,7 +298,7 @@ fn tangent_only_force_equals_force_generic() {
             }
         }
     }
-    eprintln!("tangent-only force: {count} states, bitwise equal to force_generic");
+    eprintln!("tangent-only force ({structure}): {count} states, bitwise equal to force_generic");
 }
 
 type Local<T> = DualVec<T, Const<11>>;

@@ -736,6 +736,21 @@ pub struct ForceTangent<T: Scalar = f64> {
     /// Field values and rates at one point.
     y: DVector<T>,
     ydot: DVector<T>,
+    /// The moderate-deflection terms' buffers, when the model has them.
+    moderate: Option<ModerateTangent<T>>,
+}
+
+/// The buffers of the moderate-deflection terms in [`RotorSystem::force_tangent_into`]: their
+/// contributions are accumulated into separate ∂F/∂p, ∂F/∂ṗ in the order of `force_generic`
+/// (−K̄, the per-point terms, the linear product, the low-rank factors), so the sums agree.
+#[derive(Debug, Clone)]
+struct ModerateTangent<T: Scalar> {
+    ws: Workspace<T>,
+    f: DVector<T>,
+    df_dp: DMatrix<T>,
+    df_dpdot: DMatrix<T>,
+    dpx_dp: DVector<T>,
+    dpx_dpdot: DVector<T>,
 }
 
 impl<T: Scalar> ForceTangent<T> {
@@ -749,6 +764,19 @@ impl<T: Scalar> ForceTangent<T> {
             a: DMatrix::zeros(rows, 2 * n),
             y: DVector::zeros(row::COUNT),
             ydot: DVector::zeros(row::COUNT),
+            moderate: system
+                .model
+                .points
+                .iter()
+                .any(|pt| pt.moderate.is_some())
+                .then(|| ModerateTangent {
+                    ws: Workspace::new(n, system.model.points.len()),
+                    f: DVector::zeros(n),
+                    df_dp: DMatrix::zeros(n, n),
+                    df_dpdot: DMatrix::zeros(n, n),
+                    dpx_dp: DVector::zeros(n),
+                    dpx_dpdot: DVector::zeros(n),
+                }),
         }
     }
 
@@ -800,7 +828,20 @@ impl<T: Scalar> RotorSystem<'_, T> {
         // `section_loads_tangent` and `flight_state_as` compute at every point.
         let sc = psi.sin_cos();
         let sc_t = T::from(psi).sin_cos();
-        let ForceTangent { a, y, ydot, .. } = out;
+        let ForceTangent {
+            a,
+            y,
+            ydot,
+            moderate,
+            tangents,
+            ..
+        } = out;
+        if let Some(mt) = moderate.as_mut() {
+            mt.df_dp
+                .as_mut_slice()
+                .copy_from_slice(&tangents.as_slice()[..n * n]);
+            mt.f.fill(T::zero());
+        }
         let (a_disp, a_rate) = a.as_mut_slice().split_at_mut(n * rows);
         for (ip, pt) in self.model.points.iter().enumerate() {
             Self::field_values(&pt.shapes, p, pdot, y, ydot);
@@ -820,8 +861,38 @@ impl<T: Scalar> RotorSystem<'_, T> {
                 &self.flight.aero,
             );
             Self::gradient_rows(pt, &lt.grad, 4 * ip, rows, a_disp, a_rate);
+            if let (Some(md), Some(mt)) = (&pt.moderate, moderate.as_mut()) {
+                for j in 0..n {
+                    mt.dpx_dp[j] = a_disp[j * rows + 4 * ip];
+                    mt.dpx_dpdot[j] = a_rate[j * rows + 4 * ip];
+                }
+                md.add_force_and_tangent(
+                    &mut mt.f,
+                    &mut mt.df_dp,
+                    ip,
+                    &pt.moderate_input(tc),
+                    p,
+                    pdot,
+                    ydot[row::V],
+                    lt.loads.px,
+                    &mt.dpx_dp,
+                    &mt.dpx_dpdot,
+                    &mut mt.ws,
+                );
+            }
         }
-        T::gemm_acc(&mut out.tangents, &self.out_shapes, &out.a);
+        if let Some(mt) = moderate.as_mut() {
+            tangents.as_mut_slice()[..n * n].copy_from_slice(mt.df_dp.as_slice());
+        }
+        T::gemm_acc(tangents, &self.out_shapes, a);
+        if let Some(mt) = moderate.as_mut() {
+            let (dp, dpd) = tangents.as_mut_slice().split_at_mut(n * n);
+            mt.df_dp.as_mut_slice().copy_from_slice(dp);
+            mt.df_dpdot.as_mut_slice().copy_from_slice(dpd);
+            mt.ws.finish_tangents(&mut mt.df_dp, &mut mt.df_dpdot);
+            dp.copy_from_slice(mt.df_dp.as_slice());
+            dpd.copy_from_slice(mt.df_dpdot.as_slice());
+        }
     }
 
     /// y = S p and ẏ = S ṗ on the field rows the strip kinematics read ([`DISP_ROWS`],
