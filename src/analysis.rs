@@ -20,10 +20,10 @@ use crate::response::fet::{
 use crate::response::fet_factor::FetFactor;
 use crate::response::moderate::{ModeratePoint, StructuralModel};
 use crate::response::pitch::{PitchInterpolant, DEFAULT_NODES, DEFAULT_PITCH_RANGE};
-use crate::response::rotor::{FlightCondition, ModalModel, RotorSystem, SpanPoint};
+use crate::response::rotor::{FlightCondition, ForceTangent, ModalModel, RotorSystem, SpanPoint};
 use crate::trim::coupled::{CoupledProblem, CoupledStart};
 use crate::trim::{self, TrimError, TrimMethod, TrimSettings, TrimVariables, Vehicle};
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{DMatrix, DMatrixView, DVector};
 use num_dual::Dual64;
 use serde::{Deserialize, Serialize};
 use std::cell::RefCell;
@@ -738,6 +738,10 @@ pub struct LinearizedRotor<'a> {
     response: &'a FetSolution,
     index: Vec<usize>,
     mass_inv: DMatrix<f64>,
+    /// Reused at every evaluation of A(ψ): the state (p, ṗ) and the force tangents.
+    p: DVector<f64>,
+    pd: DVector<f64>,
+    tangent: ForceTangent,
 }
 
 impl<'a> LinearizedRotor<'a> {
@@ -750,11 +754,15 @@ impl<'a> LinearizedRotor<'a> {
         let index = stability_index(model, labels)?;
         let system = RotorSystem::new(model, flight);
         let mass_inv = stability_mass_inverse(&system, &index)?;
+        let tangent = ForceTangent::new(&system);
         Ok(Self {
             system,
             response,
             index,
             mass_inv,
+            p: DVector::zeros(0),
+            pd: DVector::zeros(0),
+            tangent,
         })
     }
 
@@ -810,40 +818,112 @@ pub fn linear_matrix<T: crate::scalar::Scalar>(
     let n = index.len();
     let (_, df_dp, df_dpdot) = system.force_generic(psi, p, pd);
     let mut a = DMatrix::<T>::zeros(2 * n, 2 * n);
-    for i in 0..n {
-        a[(i, n + i)] = T::one();
+    linear_matrix_from_tangents(index, mass_inv, df_dp.as_view(), df_dpdot.as_view(), &mut a);
+    a
+}
+
+/// A(ψ) of [`linear_matrix`] from given force tangents ∂F/∂p, ∂F/∂ṗ (all modes of the basis),
+/// written into `a` (2n × 2n, every entry set): the one assembly shared by `linear_matrix` and
+/// the allocation-free evaluation of [`LinearizedRotor`], so that both give the same A.
+///
+/// Column by column: column j of M̄⁻¹∂F|_SS is Σ_k M̄⁻¹[:, k] ∂F[s_k, s_j], accumulated from
+/// zero over k in order (each entry the same sum as the dot product M̄⁻¹[i, :]·∂F[S, s_j]),
+/// over contiguous columns of M̄⁻¹ and of A: this runs at every RK4 stage point.
+pub fn linear_matrix_from_tangents<T: crate::scalar::Scalar>(
+    index: &[usize],
+    mass_inv: &DMatrix<T>,
+    df_dp: DMatrixView<'_, T>,
+    df_dpdot: DMatrixView<'_, T>,
+    a: &mut DMatrix<T>,
+) {
+    let n = index.len();
+    let dim = 2 * n;
+    assert_eq!(a.shape(), (dim, dim), "A(ψ) must be 2n × 2n");
+    assert_eq!(mass_inv.shape(), (n, n), "M̄_SS⁻¹ must be n × n");
+    if n == 0 {
+        return;
     }
-    // [M̄⁻¹ ∂F/∂p, M̄⁻¹ ∂F/∂ṗ] restricted to the stability modes, without the intermediate
-    // selections (this runs at every RK4 stage point).
-    for (j, &cj) in index.iter().enumerate() {
-        for i in 0..n {
-            let (mut sp, mut sv) = (T::zero(), T::zero());
-            for (k, &rk) in index.iter().enumerate() {
-                let m = mass_inv[(i, k)];
-                sp += m * df_dp[(rk, cj)];
-                sv += m * df_dpdot[(rk, cj)];
-            }
-            a[(n + i, j)] = sp;
-            a[(n + i, n + j)] = sv;
+    let m = mass_inv.as_slice();
+    let a = a.as_mut_slice();
+    // The top rows [0, I], column by column over the storage.
+    for (c, col) in a.chunks_exact_mut(dim).enumerate() {
+        col[..n].fill(T::zero());
+        if c >= n {
+            col[c - n] = T::one();
         }
     }
-    a
+    // The usual sizes with the column sum in registers (the same sums).
+    let column: MassInvColumn<T> = match n {
+        1 => mass_inv_column::<T, 1>,
+        2 => mass_inv_column::<T, 2>,
+        3 => mass_inv_column::<T, 3>,
+        4 => mass_inv_column::<T, 4>,
+        5 => mass_inv_column::<T, 5>,
+        6 => mass_inv_column::<T, 6>,
+        7 => mass_inv_column::<T, 7>,
+        8 => mass_inv_column::<T, 8>,
+        _ => mass_inv_column_any::<T>,
+    };
+    for (j, &cj) in index.iter().enumerate() {
+        for (block, df) in [(0, &df_dp), (n, &df_dpdot)] {
+            let df_col = df.column(cj);
+            let start = (block + j) * dim + n;
+            column(m, index, df_col.as_slice(), &mut a[start..start + n]);
+        }
+    }
+}
+
+/// One column of M̄⁻¹∂F|_SS: (M̄_SS⁻¹, stability index, tangent column, output).
+type MassInvColumn<T> = fn(&[T], &[usize], &[T], &mut [T]);
+
+/// out = Σ_k M̄⁻¹[:, k] ∂F[s_k, ·] for one tangent column `df_col` (N stability modes, `m` the
+/// column-major M̄_SS⁻¹), accumulated from zero over k in order, in a fixed-size local array
+/// that the compiler keeps in registers (this runs 2N times at every RK4 stage point).
+fn mass_inv_column<T: crate::scalar::Scalar, const N: usize>(
+    m: &[T],
+    index: &[usize],
+    df_col: &[T],
+    out: &mut [T],
+) {
+    let mut acc = [T::zero(); N];
+    for (mk, &rk) in m.chunks_exact(N).zip(index) {
+        let d = df_col[rk];
+        for (c, &mik) in acc.iter_mut().zip(mk) {
+            *c += mik * d;
+        }
+    }
+    out.copy_from_slice(&acc);
+}
+
+/// [`mass_inv_column`] for any number of stability modes, accumulated in `out` itself.
+fn mass_inv_column_any<T: crate::scalar::Scalar>(
+    m: &[T],
+    index: &[usize],
+    df_col: &[T],
+    out: &mut [T],
+) {
+    out.fill(T::zero());
+    for (mk, &rk) in m.chunks_exact(out.len()).zip(index) {
+        let d = df_col[rk];
+        for (c, &mik) in out.iter_mut().zip(mk) {
+            *c += mik * d;
+        }
+    }
 }
 
 impl crate::stability::PeriodicSystem for LinearizedRotor<'_> {
     fn dim(&self) -> usize {
         2 * self.index.len()
     }
+    /// [`linear_matrix`] without its allocations: the tangents from
+    /// [`RotorSystem::force_tangent_into`] (bitwise those of `force_generic`) and the same
+    /// assembly, into `a`.
     fn fill(&mut self, psi: f64, a: &mut DMatrix<f64>) {
-        let (p, pd) = self.response.state(psi);
-        a.copy_from(&linear_matrix(
-            &self.system,
-            &self.index,
-            &self.mass_inv,
-            psi,
-            &p,
-            &pd,
-        ));
+        self.response.state_into(psi, &mut self.p, &mut self.pd);
+        self.system
+            .force_tangent_into(psi, &self.p, &self.pd, &mut self.tangent);
+        let t = &self.tangent;
+        linear_matrix_from_tangents(&self.index, &self.mass_inv, t.df_dp(), t.df_dpdot(), a);
     }
 }
 

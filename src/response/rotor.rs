@@ -33,9 +33,9 @@ use crate::aero::inflow::InflowField;
 use crate::aero::strip::{
     apparent_mass, section_loads, AeroConstants, FlightState, SectionKinematics,
 };
-use crate::aero::strip_tangent::{local, section_loads_tangent};
+use crate::aero::strip_tangent::{local, section_loads_tangent, section_loads_tangent_at};
 use crate::scalar::Scalar;
-use nalgebra::{Const, DMatrix, DVector};
+use nalgebra::{Const, DMatrix, DMatrixView, DVector};
 use num_dual::{DualNum, DualVec};
 
 /// Rows of the field matrix.
@@ -716,5 +716,260 @@ impl<T: Scalar> RotorSystem<'_, T> {
             }
         }
         (f, df_dp, df_dpdot)
+    }
+}
+
+/// The reusable buffers and the result of [`RotorSystem::force_tangent_into`]: ∂F/∂p and
+/// ∂F/∂ṗ, and the per-call work arrays of the tangent product. The Floquet transition
+/// evaluates the tangents at 2·N_step + 1 azimuths; keeping these between calls removes the
+/// allocations of [`RotorSystem::force_generic`] from that loop.
+#[derive(Debug, Clone)]
+pub struct ForceTangent<T: Scalar = f64> {
+    /// [∂F/∂p, ∂F/∂ṗ] side by side (n × 2n), so that both come from one product with the
+    /// stacked output shapes.
+    tangents: DMatrix<T>,
+    /// K̄(θ_c) (n × n).
+    kbar: DMatrix<T>,
+    /// The stacked weighted load gradients of `force_generic` over p and ṗ side by side:
+    /// [a_disp, a_rate] (4·points × 2n).
+    a: DMatrix<T>,
+    /// Field values and rates at one point.
+    y: DVector<T>,
+    ydot: DVector<T>,
+    /// The moderate-deflection terms' buffers, when the model has them.
+    moderate: Option<ModerateTangent<T>>,
+}
+
+/// The buffers of the moderate-deflection terms in [`RotorSystem::force_tangent_into`]: their
+/// contributions are accumulated into separate ∂F/∂p, ∂F/∂ṗ in the order of `force_generic`
+/// (−K̄, the per-point terms, the linear product, the low-rank factors), so the sums agree.
+#[derive(Debug, Clone)]
+struct ModerateTangent<T: Scalar> {
+    ws: Workspace<T>,
+    f: DVector<T>,
+    df_dp: DMatrix<T>,
+    df_dpdot: DMatrix<T>,
+    dpx_dp: DVector<T>,
+    dpx_dpdot: DVector<T>,
+}
+
+impl<T: Scalar> ForceTangent<T> {
+    /// Buffers sized for `system` (n modes, its span points).
+    pub fn new(system: &RotorSystem<'_, T>) -> Self {
+        let n = system.model.labels.len();
+        let rows = 4 * system.model.points.len();
+        Self {
+            tangents: DMatrix::zeros(n, 2 * n),
+            kbar: DMatrix::zeros(n, n),
+            a: DMatrix::zeros(rows, 2 * n),
+            y: DVector::zeros(row::COUNT),
+            ydot: DVector::zeros(row::COUNT),
+            moderate: system
+                .model
+                .points
+                .iter()
+                .any(|pt| pt.moderate.is_some())
+                .then(|| ModerateTangent {
+                    ws: Workspace::new(n, system.model.points.len()),
+                    f: DVector::zeros(n),
+                    df_dp: DMatrix::zeros(n, n),
+                    df_dpdot: DMatrix::zeros(n, n),
+                    dpx_dp: DVector::zeros(n),
+                    dpx_dpdot: DVector::zeros(n),
+                }),
+        }
+    }
+
+    /// ∂F/∂p (n × n) of the last [`RotorSystem::force_tangent_into`].
+    pub fn df_dp(&self) -> DMatrixView<'_, T> {
+        self.tangents.columns(0, self.kbar.ncols())
+    }
+
+    /// ∂F/∂ṗ (n × n) of the last [`RotorSystem::force_tangent_into`].
+    pub fn df_dpdot(&self) -> DMatrixView<'_, T> {
+        let n = self.kbar.ncols();
+        self.tangents.columns(n, n)
+    }
+}
+
+impl<T: Scalar> RotorSystem<'_, T> {
+    /// ∂F/∂p and ∂F/∂ṗ of [`Self::force_generic`] without F, into `out`
+    /// ([`ForceTangent::df_dp`], [`ForceTangent::df_dpdot`]).
+    ///
+    /// The linearized stability system needs only the tangents, at every RK4 stage point, so
+    /// this skips what only F needs (K̄p, C̄ṗ, the centrifugal and propeller loads and their
+    /// projection), computes sinψ and cosψ once per azimuth instead of twice per span point,
+    /// forms only the field rows the strip loads read, multiplies the stacked output shapes
+    /// with [a_disp, a_rate] in one product instead of two, and allocates nothing. Otherwise
+    /// the operations are those of `force_generic` in the same order, so the tangents are the
+    /// same to the last bit (tests/force_tangent.rs compares them). Terms added to
+    /// `force_generic`'s tangents must be added here too.
+    pub fn force_tangent_into(
+        &self,
+        psi: f64,
+        p: &DVector<T>,
+        pdot: &DVector<T>,
+        out: &mut ForceTangent<T>,
+    ) {
+        let n = self.model.labels.len();
+        let control = self.flight.control_pitch(psi);
+        let (tc, _, _) = control;
+        // [∂F/∂p, ∂F/∂ṗ] = [−K̄(θ_c), −C̄] + … (as `-kbar` and `-coriolis.clone()`).
+        self.model.stiffness.value_into(tc, &mut out.kbar);
+        let (dp, dpd) = out.tangents.as_mut_slice().split_at_mut(n * n);
+        for (d, &k) in dp.iter_mut().zip(out.kbar.as_slice()) {
+            *d = -k;
+        }
+        for (d, &c) in dpd.iter_mut().zip(self.model.coriolis.as_slice()) {
+            *d = -c;
+        }
+        let rows = 4 * self.model.points.len();
+        // The strip loads' sin_cos of ψ (in T) and the inflow's (in f64): the same values as
+        // `section_loads_tangent` and `flight_state_as` compute at every point.
+        let sc = psi.sin_cos();
+        let sc_t = T::from(psi).sin_cos();
+        let ForceTangent {
+            a,
+            y,
+            ydot,
+            moderate,
+            tangents,
+            ..
+        } = out;
+        if let Some(mt) = moderate.as_mut() {
+            mt.df_dp
+                .as_mut_slice()
+                .copy_from_slice(&tangents.as_slice()[..n * n]);
+            mt.f.fill(T::zero());
+        }
+        let (a_disp, a_rate) = a.as_mut_slice().split_at_mut(n * rows);
+        for (ip, pt) in self.model.points.iter().enumerate() {
+            Self::field_values(&pt.shapes, p, pdot, y, ydot);
+            let kin = self.kinematics_as(pt, control, y, ydot, |v, _| v, |v| v);
+            let (lambda, dlambda_dpsi) = self.flight.inflow.lambda_and_rate(pt.x, sc);
+            let flight = FlightState {
+                mu: T::from(self.flight.advance_ratio),
+                lambda,
+                dlambda_dpsi,
+                psi: T::from(psi),
+            };
+            let lt = section_loads_tangent_at(
+                &kin,
+                &flight,
+                sc_t,
+                &self.flight.airfoil,
+                &self.flight.aero,
+            );
+            Self::gradient_rows(pt, &lt.grad, 4 * ip, rows, a_disp, a_rate);
+            if let (Some(md), Some(mt)) = (&pt.moderate, moderate.as_mut()) {
+                for j in 0..n {
+                    mt.dpx_dp[j] = a_disp[j * rows + 4 * ip];
+                    mt.dpx_dpdot[j] = a_rate[j * rows + 4 * ip];
+                }
+                md.add_force_and_tangent(
+                    &mut mt.f,
+                    &mut mt.df_dp,
+                    ip,
+                    &pt.moderate_input(tc),
+                    p,
+                    pdot,
+                    ydot[row::V],
+                    lt.loads.px,
+                    &mt.dpx_dp,
+                    &mt.dpx_dpdot,
+                    &mut mt.ws,
+                );
+            }
+        }
+        if let Some(mt) = moderate.as_mut() {
+            tangents.as_mut_slice()[..n * n].copy_from_slice(mt.df_dp.as_slice());
+        }
+        T::gemm_acc(tangents, &self.out_shapes, a);
+        if let Some(mt) = moderate.as_mut() {
+            let (dp, dpd) = tangents.as_mut_slice().split_at_mut(n * n);
+            mt.df_dp.as_mut_slice().copy_from_slice(dp);
+            mt.df_dpdot.as_mut_slice().copy_from_slice(dpd);
+            mt.ws.finish_tangents(&mut mt.df_dp, &mut mt.df_dpdot);
+            dp.copy_from_slice(mt.df_dp.as_slice());
+            dpd.copy_from_slice(mt.df_dpdot.as_slice());
+        }
+    }
+
+    /// y = S p and ẏ = S ṗ on the field rows the strip kinematics read ([`DISP_ROWS`],
+    /// [`RATE_ROWS`]; the others are left as they are). The sums are those of `mul_to`
+    /// (nalgebra's matrix–vector product: the first column's term, then each further column's
+    /// term added, in column order), so the values are the same; one pass over S without the
+    /// per-column calls and the rows nobody reads.
+    fn field_values(
+        shapes: &DMatrix<T>,
+        p: &DVector<T>,
+        pdot: &DVector<T>,
+        y: &mut DVector<T>,
+        ydot: &mut DVector<T>,
+    ) {
+        let (ys, yds) = (y.as_mut_slice(), ydot.as_mut_slice());
+        let (p, pdot) = (p.as_slice(), pdot.as_slice());
+        let mut cols = shapes.as_slice().chunks_exact(shapes.nrows());
+        let Some(first) = cols.next() else {
+            ys.fill(T::zero());
+            yds.fill(T::zero());
+            return;
+        };
+        // The sums in locals (registers), written out once.
+        let mut d: [T; 6] = std::array::from_fn(|k| first[DISP_ROWS[k]] * p[0]);
+        let mut r: [T; 5] = std::array::from_fn(|k| first[RATE_ROWS[k]] * pdot[0]);
+        for (col, (&pj, &pdj)) in cols.zip(p.iter().zip(pdot).skip(1)) {
+            let col = &col[..row::COUNT];
+            for (dk, &row) in d.iter_mut().zip(&DISP_ROWS) {
+                *dk = col[row] * pj + *dk;
+            }
+            for (rk, &row) in r.iter_mut().zip(&RATE_ROWS) {
+                *rk = col[row] * pdj + *rk;
+            }
+        }
+        for (&v, &row) in d.iter().zip(&DISP_ROWS) {
+            ys[row] = v;
+        }
+        for (&v, &row) in r.iter().zip(&RATE_ROWS) {
+            yds[row] = v;
+        }
+    }
+
+    /// Rows `base..base + 4` of the stacked gradients of [`Self::force_generic`]: w ∂l_o/∂p and
+    /// w ∂l_o/∂ṗ at one point (the same loop as there), written into the column-major storage
+    /// (`rows` rows) of a_disp and a_rate.
+    fn gradient_rows(
+        pt: &SpanPoint<T>,
+        grad: &[[T; NLOC]; 4],
+        base: usize,
+        rows: usize,
+        disp: &mut [T],
+        rate: &mut [T],
+    ) {
+        let g_disp: [[T; 4]; 5] = std::array::from_fn(|k| {
+            let k = DISP_INPUTS[k];
+            std::array::from_fn(|o| grad[o][k] * pt.weight)
+        });
+        let g_rate: [[T; 4]; 5] =
+            std::array::from_fn(|k| std::array::from_fn(|o| grad[o][local::U_DOT + k] * pt.weight));
+        let nrows = pt.shapes.nrows();
+        let shapes = pt.shapes.as_slice();
+        // One pass for the displacements and one for the rates (the same sums as the joint
+        // loop of `force_generic`): each pass's 20 gradients fit the registers.
+        let disp_rows: [usize; 5] = std::array::from_fn(|k| DISP_ROWS[DISP_INPUTS[k]]);
+        for (g, in_rows, out) in [(&g_disp, disp_rows, disp), (&g_rate, RATE_ROWS, rate)] {
+            for (j, col) in shapes.chunks_exact(nrows).enumerate() {
+                let col = &col[..row::COUNT];
+                let mut acc = [T::zero(); 4];
+                for (gk, &r) in g.iter().zip(&in_rows) {
+                    let x = col[r];
+                    for o in 0..4 {
+                        acc[o] += gk[o] * x;
+                    }
+                }
+                let at = j * rows + base;
+                out[at..at + 4].copy_from_slice(&acc);
+            }
+        }
     }
 }

@@ -198,23 +198,94 @@ where
                 found: if m.nrows() != n { m.nrows() } else { m.ncols() },
             });
         }
-        if m.iter().any(|x| !x.is_finite()) {
+        if !all_finite(m) {
             return Err(StabilityError::NonFinite { psi });
         }
     }
     Ok(())
 }
 
-/// y ← y + c·x (element-wise; nalgebra's `axpy` is for vectors only).
-fn axpy(y: &mut DMatrix<f64>, c: f64, x: &DMatrix<f64>) {
-    for (yi, xi) in y.as_mut_slice().iter_mut().zip(x.as_slice()) {
-        *yi += c * xi;
+/// Every entry finite, over the contiguous storage: a branch-free pass the compiler
+/// vectorizes (the matrix iterator's per-entry stride bookkeeping cost more than the test; this
+/// runs on A(ψ) and Φ at every step).
+fn all_finite(m: &DMatrix<f64>) -> bool {
+    m.as_slice().iter().fold(true, |ok, x| ok & x.is_finite())
+}
+
+/// y ← base + c·x (element-wise): a stage state in one pass, the same values as copying
+/// `base` and then adding c·x.
+fn stage_state(y: &mut DMatrix<f64>, base: &DMatrix<f64>, c: f64, x: &DMatrix<f64>) {
+    for ((yi, bi), xi) in y
+        .as_mut_slice()
+        .iter_mut()
+        .zip(base.as_slice())
+        .zip(x.as_slice())
+    {
+        *yi = bi + c * xi;
     }
 }
 
-/// out = A·Y (+ dA·Yφ for the sensitivity stages).
-fn stage(out: &mut DMatrix<f64>, a: &DMatrix<f64>, y: &DMatrix<f64>) {
-    out.gemm(1.0, a, y, 0.0);
+/// Φ ← Φ + w K1 + 2w K2 + 2w K3 + w K4 in one pass, added term by term in that order (the
+/// values of four successive element-wise axpy passes).
+fn rk4_update(phi: &mut DMatrix<f64>, w: f64, k: [&DMatrix<f64>; 4]) {
+    let phi = phi.as_mut_slice();
+    let len = phi.len();
+    let [k1, k2, k3, k4] = k.map(|m| &m.as_slice()[..len]);
+    let w2 = 2.0 * w;
+    for (i, p) in phi.iter_mut().enumerate() {
+        *p += w * k1[i];
+        *p += w2 * k2[i];
+        *p += w2 * k3[i];
+        *p += w * k4[i];
+    }
+}
+
+/// Below this half size the block product of [`stage`] is not used: nalgebra multiplies
+/// matrices with a dimension of 5 or less by its own loops instead of `matrixmultiply`, so the
+/// n × 2n block product would round differently from the full 2n × 2n one (and saves little).
+const MIN_BLOCK_HALF: usize = 6;
+
+/// `Some(n)` when A (2n × 2n) has the first-order form [0, I; X, Y] of a second-order system,
+/// as the linearized rotor's A(ψ) = [0, I; M̄⁻¹∂F/∂p, M̄⁻¹∂F/∂ṗ] has, and n ≥
+/// [`MIN_BLOCK_HALF`]. Then half of every stage product A·Y is a copy, which [`stage`] uses;
+/// checked on the matrix itself so that [`PeriodicSystem`] needs no extra declaration.
+fn first_order_half(a: &DMatrix<f64>) -> Option<usize> {
+    let dim = a.nrows();
+    let n = dim / 2;
+    if dim % 2 != 0 || a.ncols() != dim || n < MIN_BLOCK_HALF {
+        return None;
+    }
+    for j in 0..n {
+        for i in 0..n {
+            if a[(i, j)] != 0.0 || a[(i, n + j)] != if i == j { 1.0 } else { 0.0 } {
+                return None;
+            }
+        }
+    }
+    Some(n)
+}
+
+/// out = A·Y. With A = [0, I; X, Y] (`half` = `Some(n)` from [`first_order_half`]) the top n
+/// rows are the bottom n rows of Y, and only [X, Y]·Y is multiplied: half the work of the full
+/// product, and the same numbers, since `gemm`'s sum for a top row is 0 + 1·y plus exact zeros
+/// (`+ 0.0` reproduces its +0 for a −0 entry) and the bottom rows are the same sums in the
+/// same order.
+fn stage(out: &mut DMatrix<f64>, a: &DMatrix<f64>, half: Option<usize>, y: &DMatrix<f64>) {
+    let Some(n) = half else {
+        out.gemm(1.0, a, y, 0.0);
+        return;
+    };
+    let dim = 2 * n;
+    for (o, yc) in out
+        .as_mut_slice()
+        .chunks_exact_mut(dim)
+        .zip(y.as_slice().chunks_exact(dim))
+    {
+        for (oi, yi) in o[..n].iter_mut().zip(&yc[n..]) {
+            *oi = yi + 0.0;
+        }
+    }
+    out.rows_mut(n, n).gemm(1.0, &a.rows(n, n), y, 0.0);
 }
 
 #[allow(clippy::type_complexity)]
@@ -248,69 +319,56 @@ where
     let (mut ks1, mut ks2, mut ks3, mut ks4, mut ys) = (zs(), zs(), zs(), zs(), z());
 
     eval(&mut fill, 0.0, n, &mut a0, &mut da0)?;
+    let mut half0 = first_order_half(&a0);
     for i in 0..steps {
         let psi = i as f64 * h;
         eval(&mut fill, psi + 0.5 * h, n, &mut ah, &mut dah)?;
         eval(&mut fill, psi + h, n, &mut a1, &mut da1)?;
+        let (halfh, half1) = (first_order_half(&ah), first_order_half(&a1));
 
         // Stage 1 at ψ.
-        stage(&mut k1, &a0, &phi);
+        stage(&mut k1, &a0, half0, &phi);
         for k in 0..np {
-            ks1[k].gemm(1.0, &a0, &s[k], 0.0);
+            stage(&mut ks1[k], &a0, half0, &s[k]);
             ks1[k].gemm(1.0, &da0[k], &phi, 1.0);
         }
         // Stage 2 at ψ + h/2 from Y2 = Φ + h/2 K1.
-        y.copy_from(&phi);
-        axpy(&mut y, 0.5 * h, &k1);
-        stage(&mut k2, &ah, &y);
+        stage_state(&mut y, &phi, 0.5 * h, &k1);
+        stage(&mut k2, &ah, halfh, &y);
         for k in 0..np {
-            ys.copy_from(&s[k]);
-            axpy(&mut ys, 0.5 * h, &ks1[k]);
-            ks2[k].gemm(1.0, &ah, &ys, 0.0);
+            stage_state(&mut ys, &s[k], 0.5 * h, &ks1[k]);
+            stage(&mut ks2[k], &ah, halfh, &ys);
             ks2[k].gemm(1.0, &dah[k], &y, 1.0);
         }
         // Stage 3 at ψ + h/2 from Y3 = Φ + h/2 K2.
-        y.copy_from(&phi);
-        axpy(&mut y, 0.5 * h, &k2);
-        stage(&mut k3, &ah, &y);
+        stage_state(&mut y, &phi, 0.5 * h, &k2);
+        stage(&mut k3, &ah, halfh, &y);
         for k in 0..np {
-            ys.copy_from(&s[k]);
-            axpy(&mut ys, 0.5 * h, &ks2[k]);
-            ks3[k].gemm(1.0, &ah, &ys, 0.0);
+            stage_state(&mut ys, &s[k], 0.5 * h, &ks2[k]);
+            stage(&mut ks3[k], &ah, halfh, &ys);
             ks3[k].gemm(1.0, &dah[k], &y, 1.0);
         }
         // Stage 4 at ψ + h from Y4 = Φ + h K3.
-        y.copy_from(&phi);
-        axpy(&mut y, h, &k3);
-        stage(&mut k4, &a1, &y);
+        stage_state(&mut y, &phi, h, &k3);
+        stage(&mut k4, &a1, half1, &y);
         for k in 0..np {
-            ys.copy_from(&s[k]);
-            axpy(&mut ys, h, &ks3[k]);
-            ks4[k].gemm(1.0, &a1, &ys, 0.0);
+            stage_state(&mut ys, &s[k], h, &ks3[k]);
+            stage(&mut ks4[k], &a1, half1, &ys);
             ks4[k].gemm(1.0, &da1[k], &y, 1.0);
         }
         // Update.
         let w = h / 6.0;
-        axpy(&mut phi, w, &k1);
-        axpy(&mut phi, 2.0 * w, &k2);
-        axpy(&mut phi, 2.0 * w, &k3);
-        axpy(&mut phi, w, &k4);
+        rk4_update(&mut phi, w, [&k1, &k2, &k3, &k4]);
         for k in 0..np {
-            axpy(&mut s[k], w, &ks1[k]);
-            axpy(&mut s[k], 2.0 * w, &ks2[k]);
-            axpy(&mut s[k], 2.0 * w, &ks3[k]);
-            axpy(&mut s[k], w, &ks4[k]);
+            rk4_update(&mut s[k], w, [&ks1[k], &ks2[k], &ks3[k], &ks4[k]]);
         }
-        if phi
-            .iter()
-            .chain(s.iter().flat_map(|m| m.iter()))
-            .any(|x| !x.is_finite())
-        {
+        if !all_finite(&phi) || !s.iter().all(all_finite) {
             return Err(StabilityError::NonFinite { psi: psi + h });
         }
         // A(ψ + h) is the next step's A(ψ).
         std::mem::swap(&mut a0, &mut a1);
         std::mem::swap(&mut da0, &mut da1);
+        half0 = half1;
     }
     Ok((phi, s, h))
 }
