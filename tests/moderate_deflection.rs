@@ -104,7 +104,7 @@ fn input<'a>(model: &'a ModalModel, k: usize, theta: f64) -> PointInput<'a, f64>
         shapes: &pt.shapes,
         mass: pt.mass,
         weight: pt.weight,
-        theta,
+        sin_cos: theta.sin_cos(),
     }
 }
 

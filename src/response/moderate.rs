@@ -165,8 +165,8 @@ pub struct PointInput<'a, T: Scalar> {
     pub shapes: &'a DMatrix<T>,
     pub mass: f64,
     pub weight: f64,
-    /// θ = θ_c + θ_b at the point.
-    pub theta: T,
+    /// (sin θ, cos θ) of the section pitch θ = θ_c + θ_b at the point.
+    pub sin_cos: (T, T),
 }
 
 /// Σ_i shapes[(r, i)] p_i without forming the row.
@@ -215,7 +215,7 @@ impl<T: Scalar> ModeratePoint<T> {
         full: bool,
     ) -> PointScalars<T> {
         let sh = input.shapes;
-        let (s, c) = input.theta.sin_cos();
+        let (s, c) = input.sin_cos;
         let [k55, k56, k66] = self.bending;
         let ms = &self.moment_shapes;
         let (v2, w2, phi) = (

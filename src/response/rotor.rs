@@ -73,13 +73,22 @@ pub struct SpanPoint<T: Scalar = f64> {
 }
 
 impl<T: Scalar> SpanPoint<T> {
-    /// The inputs of the moderate-deflection terms at control pitch θ_c.
-    fn moderate_input(&self, tc: T) -> PointInput<'_, T> {
+    /// The inputs of the moderate-deflection terms at control pitch θ_c, given (sin θ_c,
+    /// cos θ_c): the section pitch θ_c + θ_b by angle addition, so that a force evaluation
+    /// takes one sine and cosine of θ_c instead of one per span point.
+    fn moderate_input(&self, tc_sin_cos: (T, T)) -> PointInput<'_, T> {
+        let (s, c) = tc_sin_cos;
+        let sin_cos = if self.builtin_pitch == 0.0 {
+            (s, c)
+        } else {
+            let (sb, cb) = self.builtin_pitch.sin_cos();
+            (s * cb + c * sb, c * cb - s * sb)
+        };
         PointInput {
             shapes: &self.shapes,
             mass: self.mass,
             weight: self.weight,
-            theta: tc + self.builtin_pitch,
+            sin_cos,
         }
     }
 }
@@ -326,6 +335,7 @@ impl<'a, T: Scalar> RotorSystem<'a, T> {
         mut samples: Option<&mut Vec<PointSample<T>>>,
     ) -> DVector<T> {
         let (tc, _, _) = self.flight.control_pitch(psi);
+        let tc_sc = tc.sin_cos();
         let mut f = -(self.model.stiffness.value(tc) * p) - &self.model.coriolis * pdot;
         let mut ws = Workspace::new(p.len(), 0);
         for pt in &self.model.points {
@@ -333,7 +343,7 @@ impl<'a, T: Scalar> RotorSystem<'a, T> {
             let ydot = &pt.shapes * pdot;
             let aero = self.aero_loads(pt, psi, &y, &ydot);
             let foreshortening = pt.moderate.as_ref().and_then(|md| {
-                let input = pt.moderate_input(tc);
+                let input = pt.moderate_input(tc_sc);
                 md.add_force(&mut f, &input, p, pdot, ydot[row::V], aero[0], &mut ws);
                 samples
                     .is_some()
@@ -402,6 +412,7 @@ impl RotorSystem<'_> {
         let n = self.model.labels.len();
         let control = self.flight.control_pitch(psi);
         let (tc, _, _) = control;
+        let tc_sc = tc.sin_cos();
         let (s, c) = psi.sin_cos();
         // ∂(θ_c, θ̇_c, θ̈_c)/∂(θ₀, θ_1c, θ_1s).
         let d_theta = [[1.0, c, s], [0.0, -s, c], [0.0, -c, -s]];
@@ -485,7 +496,7 @@ impl RotorSystem<'_> {
                 let dtheta = [d_theta[0][0], d_theta[0][1], d_theta[0][2]];
                 md.add_trim_tangent(
                     &mut out,
-                    &pt.moderate_input(tc),
+                    &pt.moderate_input(tc_sc),
                     p,
                     &dpx_dx,
                     dtheta,
@@ -536,6 +547,7 @@ impl<T: Scalar> RotorSystem<'_, T> {
         let n = self.model.labels.len();
         let control = self.flight.control_pitch(psi);
         let (tc, _, _) = control;
+        let tc_sc = tc.sin_cos();
         let kbar = self.model.stiffness.value(tc);
         let mut f = -(&kbar * p) - &self.model.coriolis * pdot;
         let mut df_dp = -kbar;
@@ -596,7 +608,7 @@ impl<T: Scalar> RotorSystem<'_, T> {
                     &mut f,
                     &mut df_dp,
                     ip,
-                    &pt.moderate_input(tc),
+                    &pt.moderate_input(tc_sc),
                     p,
                     pdot,
                     ydot[row::V],
@@ -814,6 +826,7 @@ impl<T: Scalar> RotorSystem<'_, T> {
         let n = self.model.labels.len();
         let control = self.flight.control_pitch(psi);
         let (tc, _, _) = control;
+        let tc_sc = tc.sin_cos();
         // [∂F/∂p, ∂F/∂ṗ] = [−K̄(θ_c), −C̄] + … (as `-kbar` and `-coriolis.clone()`).
         self.model.stiffness.value_into(tc, &mut out.kbar);
         let (dp, dpd) = out.tangents.as_mut_slice().split_at_mut(n * n);
@@ -870,7 +883,7 @@ impl<T: Scalar> RotorSystem<'_, T> {
                     &mut mt.f,
                     &mut mt.df_dp,
                     ip,
-                    &pt.moderate_input(tc),
+                    &pt.moderate_input(tc_sc),
                     p,
                     pdot,
                     ydot[row::V],
