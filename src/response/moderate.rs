@@ -169,6 +169,20 @@ pub struct PointInput<'a, T: Scalar> {
     pub sin_cos: (T, T),
 }
 
+/// vᵀ A v without forming A v (A column-major n × n).
+fn quadratic_form<T: Scalar>(a: &DMatrix<T>, v: &DVector<T>) -> T {
+    let v = v.as_slice();
+    let mut acc = T::zero();
+    for (col, &vj) in a.as_slice().chunks_exact(v.len()).zip(v) {
+        let mut s = T::zero();
+        for (&aij, &vi) in col.iter().zip(v) {
+            s += aij * vi;
+        }
+        acc += s * vj;
+    }
+    acc
+}
+
 /// Σ_i shapes[(r, i)] p_i without forming the row.
 #[inline]
 fn row_dot<T: Scalar>(shapes: &DMatrix<T>, r: usize, p: &DVector<T>) -> T {
@@ -325,7 +339,7 @@ impl<T: Scalar> ModeratePoint<T> {
         Foreshortening {
             u: p.dot(&ws.a_p) * (-0.5),
             u_dot: -pdot.dot(&ws.a_p),
-            pdot_a_pdot: pdot.dot(&(&self.foreshortening * pdot)),
+            pdot_a_pdot: quadratic_form(&self.foreshortening, pdot),
             a_p: ws.a_p.clone(),
         }
     }
