@@ -169,6 +169,17 @@ pub struct PointInput<'a, T: Scalar> {
     pub sin_cos: (T, T),
 }
 
+/// out = A v for the column-major n × n matrix A, column by column (contiguous, vectorizable).
+fn mat_vec<T: Scalar>(a: &DMatrix<T>, v: &DVector<T>, out: &mut DVector<T>) {
+    let out = out.as_mut_slice();
+    out.fill(T::zero());
+    for (col, &vj) in a.as_slice().chunks_exact(out.len()).zip(v.as_slice()) {
+        for (o, &aij) in out.iter_mut().zip(col) {
+            *o += aij * vj;
+        }
+    }
+}
+
 /// vᵀ A v without forming A v (A column-major n × n).
 fn quadratic_form<T: Scalar>(a: &DMatrix<T>, v: &DVector<T>) -> T {
     let v = v.as_slice();
@@ -232,12 +243,23 @@ impl<T: Scalar> ModeratePoint<T> {
         let (s, c) = input.sin_cos;
         let [k55, k56, k66] = self.bending;
         let ms = &self.moment_shapes;
-        let (v2, w2, phi) = (
-            row_dot(sh, row::V_XX, p),
-            row_dot(sh, row::W_XX, p),
-            row_dot(sh, row::PHI, p),
-        );
-        let (m0, m1) = (row_dot(ms, 0, p), row_dot(ms, 1, p));
+        // One pass over the columns (modes) of the field matrix and the moment shapes for the
+        // five dot products with p (contiguous reads instead of checked 2-D indexing).
+        let nrows = sh.nrows();
+        let (mut v2, mut w2, mut phi, mut m0, mut m1) =
+            (T::zero(), T::zero(), T::zero(), T::zero(), T::zero());
+        for ((col, mcol), &pj) in sh
+            .as_slice()
+            .chunks_exact(nrows)
+            .zip(ms.as_slice().chunks_exact(2))
+            .zip(p.as_slice())
+        {
+            v2 += col[row::V_XX] * pj;
+            w2 += col[row::W_XX] * pj;
+            phi += col[row::PHI] * pj;
+            m0 += mcol[0] * pj;
+            m1 += mcol[1] * pj;
+        }
         let kappa_a = w2 * c - v2 * s;
         let kappa_b = v2 * c + w2 * s;
         let m_f = m0 + kappa_a * k55 + kappa_b * k56;
@@ -247,15 +269,20 @@ impl<T: Scalar> ModeratePoint<T> {
         let beta_a = -(kappa_b * k55) + kappa_a * k56 + m_l;
         let beta_b = -(kappa_b * k56) + kappa_a * k66 - m_f;
         let (on_w2, on_v2) = (beta_a * c + beta_b * s, beta_b * c - beta_a * s);
-        for i in 0..p.len() {
-            ws.x[i] = alpha0 * ms[(0, i)]
-                + alpha1 * ms[(1, i)]
-                + on_w2 * sh[(row::W_XX, i)]
-                + on_v2 * sh[(row::V_XX, i)];
+        for ((x, col), mcol) in
+            ws.x.as_mut_slice()
+                .iter_mut()
+                .zip(sh.as_slice().chunks_exact(nrows))
+                .zip(ms.as_slice().chunks_exact(2))
+        {
+            *x = alpha0 * mcol[0]
+                + alpha1 * mcol[1]
+                + on_w2 * col[row::W_XX]
+                + on_v2 * col[row::V_XX];
         }
-        self.foreshortening.mul_to(p, &mut ws.a_p);
+        mat_vec(&self.foreshortening, p, &mut ws.a_p);
         if full {
-            self.foreshortening.mul_to(pdot, &mut ws.a_pdot);
+            mat_vec(&self.foreshortening, pdot, &mut ws.a_pdot);
             for i in 0..p.len() {
                 let (sv2, sw2) = (sh[(row::V_XX, i)], sh[(row::W_XX, i)]);
                 let ka = sw2 * c - sv2 * s;
