@@ -272,7 +272,7 @@ fn point_tangents_match_central_differences() {
         let (mut a_only, mut b_only) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n));
         let mut ws = Workspace::new(n, 1);
         pf.md.add_tangent(
-            &mut a_only,
+            a_only.as_mut_slice(),
             0,
             &pf.input,
             &p,

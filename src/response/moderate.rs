@@ -194,16 +194,6 @@ fn quadratic_form<T: Scalar>(a: &DMatrix<T>, v: &DVector<T>) -> T {
     acc
 }
 
-/// Σ_i shapes[(r, i)] p_i without forming the row.
-#[inline]
-fn row_dot<T: Scalar>(shapes: &DMatrix<T>, r: usize, p: &DVector<T>) -> T {
-    let mut acc = T::zero();
-    for (i, &pi) in p.as_slice().iter().enumerate() {
-        acc += shapes[(r, i)] * pi;
-    }
-    acc
-}
-
 /// Column `c` of `l` := a and row `c` of `r` := s·b (one rank-one term of a factor pair).
 #[inline]
 fn set_term<T: Scalar>(
@@ -363,11 +353,26 @@ impl<T: Scalar> ModeratePoint<T> {
         pdot: &DVector<T>,
         ws: &Workspace<T>,
     ) -> Foreshortening<T> {
+        self.foreshortening_from(ws.a_p.clone(), p, pdot)
+    }
+
+    /// The foreshortening at (p, ṗ), for a state whose force was not evaluated.
+    pub fn foreshortening_at(&self, p: &DVector<T>, pdot: &DVector<T>) -> Foreshortening<T> {
+        self.foreshortening_from(&self.foreshortening * p, p, pdot)
+    }
+
+    /// u_fs, u̇_fs and ṗᵀAṗ from A p (A is symmetric: u̇_fs = −pᵀAṗ = −ṗᵀ(A p)).
+    fn foreshortening_from(
+        &self,
+        a_p: DVector<T>,
+        p: &DVector<T>,
+        pdot: &DVector<T>,
+    ) -> Foreshortening<T> {
         Foreshortening {
-            u: p.dot(&ws.a_p) * (-0.5),
-            u_dot: -pdot.dot(&ws.a_p),
+            u: p.dot(&a_p) * (-0.5),
+            u_dot: -pdot.dot(&a_p),
             pdot_a_pdot: quadratic_form(&self.foreshortening, pdot),
-            a_p: ws.a_p.clone(),
+            a_p,
         }
     }
 
@@ -391,7 +396,10 @@ impl<T: Scalar> ModeratePoint<T> {
     ) {
         let sc = self.prepare(input, p, pdot, ws, true);
         self.add_prepared_force(f, input, p, pdot, v_dot, p_x, ws, sc);
-        self.prepared_tangent(df_dp, slot, input, p, v_dot, p_x, dpx_dp, dpx_dpdot, ws);
+        let df_dp = df_dp.as_mut_slice();
+        self.prepared_tangent(
+            df_dp, slot, input, sc.phi, v_dot, p_x, dpx_dp, dpx_dpdot, ws,
+        );
     }
 
     /// The tangents of the point's terms alone (no F): the full-rank tension part is added to
@@ -401,7 +409,7 @@ impl<T: Scalar> ModeratePoint<T> {
     #[allow(clippy::too_many_arguments)]
     pub fn add_tangent(
         &self,
-        df_dp: &mut DMatrix<T>,
+        df_dp: &mut [T],
         slot: usize,
         input: &PointInput<'_, T>,
         p: &DVector<T>,
@@ -412,18 +420,20 @@ impl<T: Scalar> ModeratePoint<T> {
         dpx_dpdot: &DVector<T>,
         ws: &mut Workspace<T>,
     ) {
-        self.prepare(input, p, pdot, ws, true);
-        self.prepared_tangent(df_dp, slot, input, p, v_dot, p_x, dpx_dp, dpx_dpdot, ws);
+        let sc = self.prepare(input, p, pdot, ws, true);
+        self.prepared_tangent(
+            df_dp, slot, input, sc.phi, v_dot, p_x, dpx_dp, dpx_dpdot, ws,
+        );
     }
 
     /// The tangent part, with `ws` holding this point's [`Self::prepare`]d vectors.
     #[allow(clippy::too_many_arguments)]
     fn prepared_tangent(
         &self,
-        df_dp: &mut DMatrix<T>,
+        df_dp: &mut [T],
         slot: usize,
         input: &PointInput<'_, T>,
-        p: &DVector<T>,
+        phi: T,
         v_dot: T,
         p_x: T,
         dpx_dp: &DVector<T>,
@@ -432,8 +442,7 @@ impl<T: Scalar> ModeratePoint<T> {
     ) {
         let sh = input.shapes;
         let (w, m) = (input.weight, input.mass);
-        let phi = row_dot(sh, row::PHI, p);
-        for i in 0..p.len() {
+        for i in 0..ws.s_phi.len() {
             ws.s_phi[i] = sh[(row::PHI, i)];
             ws.s_v[i] = sh[(row::V, i)];
             ws.s_u[i] = sh[(row::U, i)];

@@ -217,6 +217,21 @@ impl<'a, T: Scalar> RotorSystem<'a, T> {
         &self.mass
     }
 
+    /// Whether the model carries the moderate-deflection terms.
+    fn has_moderate_terms(&self) -> bool {
+        self.model.points.iter().any(|pt| pt.moderate.is_some())
+    }
+
+    /// The moderate-deflection buffers for one evaluation (tangent factors for `slots` points),
+    /// empty — no allocation — for the linear model, whose hot paths never touch them.
+    fn moderate_workspace(&self, slots: usize) -> Workspace<T> {
+        if self.has_moderate_terms() {
+            Workspace::new(self.model.labels.len(), slots)
+        } else {
+            Workspace::new(0, 0)
+        }
+    }
+
     /// The local kinematics at a point in the scalar U, given the control pitch
     /// (θ_c, θ̇_c, θ̈_c) at the azimuth: `var(value, k)` makes local variable k
     /// (u, v, v′, w, w′, φ, u̇, v̇, ẇ, ẇ′, φ̇ for k = 0…10), `lift` a known value.
@@ -337,7 +352,7 @@ impl<'a, T: Scalar> RotorSystem<'a, T> {
         let (tc, _, _) = self.flight.control_pitch(psi);
         let tc_sc = tc.sin_cos();
         let mut f = -(self.model.stiffness.value(tc) * p) - &self.model.coriolis * pdot;
-        let mut ws = Workspace::new(p.len(), 0);
+        let mut ws = self.moderate_workspace(0);
         for pt in &self.model.points {
             let y = &pt.shapes * p;
             let ydot = &pt.shapes * pdot;
@@ -373,16 +388,7 @@ impl<'a, T: Scalar> RotorSystem<'a, T> {
     ) -> PointSample<T> {
         let (y, ydot) = (&pt.shapes * p, &pt.shapes * pdot);
         let aero = self.aero_loads(pt, psi, &y, &ydot);
-        let foreshortening = pt.moderate.as_ref().map(|md| {
-            let a_p = &md.foreshortening * p;
-            let a_pdot = &md.foreshortening * pdot;
-            Foreshortening {
-                u: p.dot(&a_p) * (-0.5),
-                u_dot: -p.dot(&a_pdot),
-                pdot_a_pdot: pdot.dot(&a_pdot),
-                a_p,
-            }
-        });
+        let foreshortening = pt.moderate.as_ref().map(|md| md.foreshortening_at(p, pdot));
         PointSample {
             y,
             ydot,
@@ -430,7 +436,7 @@ impl RotorSystem<'_> {
         let nc = self.flight.airfoil.noncirculatory;
         let mut y = DVector::<f64>::zeros(row::COUNT);
         let mut ydot = DVector::<f64>::zeros(row::COUNT);
-        let mut ws = Workspace::new(n, 0);
+        let mut ws = self.moderate_workspace(0);
         for pt in &self.model.points {
             pt.shapes.mul_to(p, &mut y);
             pt.shapes.mul_to(pdot, &mut ydot);
@@ -559,10 +565,10 @@ impl<T: Scalar> RotorSystem<'_, T> {
         let mut a_rate = DMatrix::<T>::zeros(rows, n);
         let mut y = DVector::<T>::zeros(row::COUNT);
         let mut ydot = DVector::<T>::zeros(row::COUNT);
-        let moderate = self.model.points.iter().any(|pt| pt.moderate.is_some());
-        let mut ws = Workspace::new(n, if moderate { self.model.points.len() } else { 0 });
-        let mut dpx_dp = DVector::<T>::zeros(n);
-        let mut dpx_dpdot = DVector::<T>::zeros(n);
+        let moderate = self.has_moderate_terms();
+        let mut ws = self.moderate_workspace(self.model.points.len());
+        let nm = if moderate { n } else { 0 };
+        let (mut dpx_dp, mut dpx_dpdot) = (DVector::<T>::zeros(nm), DVector::<T>::zeros(nm));
         for (ip, pt) in self.model.points.iter().enumerate() {
             pt.shapes.mul_to(p, &mut y);
             pt.shapes.mul_to(pdot, &mut ydot);
@@ -600,8 +606,10 @@ impl<T: Scalar> RotorSystem<'_, T> {
                 let base = j * rows + 4 * ip;
                 a_disp.as_mut_slice()[base..base + 4].copy_from_slice(&ad);
                 a_rate.as_mut_slice()[base..base + 4].copy_from_slice(&ar);
-                dpx_dp[j] = ad[0];
-                dpx_dpdot[j] = ar[0];
+                if moderate {
+                    dpx_dp[j] = ad[0];
+                    dpx_dpdot[j] = ar[0];
+                }
             }
             if let Some(md) = &pt.moderate {
                 md.add_force_and_tangent(
@@ -752,13 +760,13 @@ pub struct ForceTangent<T: Scalar = f64> {
     moderate: Option<ModerateTangent<T>>,
 }
 
-/// The buffers of the moderate-deflection terms in [`RotorSystem::force_tangent_into`]: their
-/// contributions are accumulated into separate ∂F/∂p, ∂F/∂ṗ in the order of `force_generic`
-/// (−K̄, the per-point terms, the linear product, the low-rank factors), so the sums agree.
+/// The buffers of the moderate-deflection terms in [`RotorSystem::force_tangent_into`]. Their
+/// contributions are added in the order of `force_generic` (−K̄, the per-point tension terms,
+/// the linear product, the low-rank factors), so the sums agree; the factors are applied on
+/// the separate n × n copies here because the product takes whole matrices.
 #[derive(Debug, Clone)]
 struct ModerateTangent<T: Scalar> {
     ws: Workspace<T>,
-    f: DVector<T>,
     df_dp: DMatrix<T>,
     df_dpdot: DMatrix<T>,
     dpx_dp: DVector<T>,
@@ -783,7 +791,6 @@ impl<T: Scalar> ForceTangent<T> {
                 .any(|pt| pt.moderate.is_some())
                 .then(|| ModerateTangent {
                     ws: Workspace::new(n, system.model.points.len()),
-                    f: DVector::zeros(n),
                     df_dp: DMatrix::zeros(n, n),
                     df_dpdot: DMatrix::zeros(n, n),
                     dpx_dp: DVector::zeros(n),
@@ -849,12 +856,6 @@ impl<T: Scalar> RotorSystem<'_, T> {
             tangents,
             ..
         } = out;
-        if let Some(mt) = moderate.as_mut() {
-            mt.df_dp
-                .as_mut_slice()
-                .copy_from_slice(&tangents.as_slice()[..n * n]);
-            mt.f.fill(T::zero());
-        }
         let (a_disp, a_rate) = a.as_mut_slice().split_at_mut(n * rows);
         for (ip, pt) in self.model.points.iter().enumerate() {
             Self::field_values(&pt.shapes, p, pdot, y, ydot);
@@ -879,9 +880,8 @@ impl<T: Scalar> RotorSystem<'_, T> {
                     mt.dpx_dp[j] = a_disp[j * rows + 4 * ip];
                     mt.dpx_dpdot[j] = a_rate[j * rows + 4 * ip];
                 }
-                md.add_force_and_tangent(
-                    &mut mt.f,
-                    &mut mt.df_dp,
+                md.add_tangent(
+                    &mut tangents.as_mut_slice()[..n * n],
                     ip,
                     &pt.moderate_input(tc_sc),
                     p,
@@ -893,9 +893,6 @@ impl<T: Scalar> RotorSystem<'_, T> {
                     &mut mt.ws,
                 );
             }
-        }
-        if let Some(mt) = moderate.as_mut() {
-            tangents.as_mut_slice()[..n * n].copy_from_slice(mt.df_dp.as_slice());
         }
         T::gemm_acc(tangents, &self.out_shapes, a);
         if let Some(mt) = moderate.as_mut() {
