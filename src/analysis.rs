@@ -256,15 +256,28 @@ pub fn moderate_point(
     x: f64,
 ) -> ModeratePoint {
     let strains = blade.pitch_free_strains_of(q_full, x);
-    let bending_rows = k_sec.fixed_rows::<2>(4).into_owned();
-    let moment_shapes = DMatrix::from_fn(2, q_full.ncols(), |r, j| {
-        (0..6).map(|i| bending_rows[(r, i)] * strains[(i, j)]).sum()
-    });
     ModeratePoint {
-        moment_shapes,
-        bending: [k_sec[(4, 4)], k_sec[(4, 5)], k_sec[(5, 5)]],
+        moment_shapes: bending_moment_shapes(k_sec, &strains),
+        bending: bending_block(k_sec),
         foreshortening: blade.slope_gram(q_full, q_full, x),
     }
+}
+
+/// K_sec[5,:]·E and K_sec[6,:]·E (2 × ncols) for strains E (6 × ncols): the moment resultants
+/// per modal coordinate of [`ModeratePoint::moment_shapes`] (and, with dK_sec or dE, the
+/// halves of their design tangent).
+pub(crate) fn bending_moment_shapes(
+    k_sec: &nalgebra::Matrix6<f64>,
+    strains: &DMatrix<f64>,
+) -> DMatrix<f64> {
+    DMatrix::from_fn(2, strains.ncols(), |r, j| {
+        (0..6).map(|i| k_sec[(4 + r, i)] * strains[(i, j)]).sum()
+    })
+}
+
+/// (K55, K56, K66) of a section stiffness matrix.
+pub(crate) fn bending_block(k_sec: &nalgebra::Matrix6<f64>) -> [f64; 3] {
+    [k_sec[(4, 4)], k_sec[(4, 5)], k_sec[(5, 5)]]
 }
 
 /// The trimmed periodic response and everything derived from it.

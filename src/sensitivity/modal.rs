@@ -22,7 +22,7 @@
 //! parts are these derivatives; the response, loads and stability code then differentiate
 //! themselves in one dual evaluation.
 
-use crate::analysis::{AnalysisError, ModalParts};
+use crate::analysis::{bending_block, bending_moment_shapes, AnalysisError, ModalParts};
 use crate::blade::{mode_tangents, BladeModel};
 use crate::response::moderate::ModeratePoint;
 use crate::response::rotor::{ModalModel, SpanPoint};
@@ -105,19 +105,13 @@ impl ModalTangent {
                         let dk = &dk_sec[e];
                         let strains = blade.pitch_free_strains_of(&q, pt.x);
                         let dstrains = blade.pitch_free_strains_of(&dq, pt.x);
-                        let moment_shapes = DMatrix::from_fn(2, q.ncols(), |r, j| {
-                            (0..6)
-                                .map(|i| {
-                                    dk[(4 + r, i)] * strains[(i, j)]
-                                        + k[(4 + r, i)] * dstrains[(i, j)]
-                                })
-                                .sum()
-                        });
+                        // dA = G + Gᵀ with G = ∫(dS_v′ᵀS_v′ + dS_w′ᵀS_w′): one integral.
+                        let half = blade.slope_gram(&dq, &q, pt.x);
                         ModerateTangent {
-                            moment_shapes,
-                            bending: [dk[(4, 4)], dk[(4, 5)], dk[(5, 5)]],
-                            foreshortening: blade.slope_gram(&dq, &q, pt.x)
-                                + blade.slope_gram(&q, &dq, pt.x),
+                            moment_shapes: bending_moment_shapes(dk, &strains)
+                                + bending_moment_shapes(k, &dstrains),
+                            bending: bending_block(dk),
+                            foreshortening: &half + half.transpose(),
                         }
                     })
                     .collect(),
