@@ -32,16 +32,11 @@ use serde_json::{json, Value};
 const TOL: f64 = 1e-12;
 
 mod numeric;
-use numeric::{rel_diff, Lcg};
+use numeric::{analysis_job, rel_diff, Lcg};
 
 fn job() -> Value {
-    let mut v: Value =
-        serde_json::from_str(include_str!("../examples/optimization_uncoupled.json")).unwrap();
+    let mut v = analysis_job(include_str!("../examples/optimization_uncoupled.json"));
     let o = v.as_object_mut().unwrap();
-    for k in ["design_variables", "constraints", "optimizer"] {
-        o.remove(k);
-    }
-    o.insert("kind".into(), json!("analysis"));
     // The dual reference is the linear model's (the moderate-deflection terms are checked
     // against central differences in tests/moderate_deflection.rs).
     o.insert("settings".into(), json!({"structure": "linear"}));

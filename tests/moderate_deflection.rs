@@ -26,20 +26,11 @@ use rotoropt::spec::analysis::case_from_job;
 use serde_json::{json, Value};
 
 mod numeric;
-use numeric::{rel_diff, Lcg};
+use numeric::{analysis_job, rel_diff, Lcg};
 
 fn coupled_case() -> Case {
-    let mut v: Value =
-        serde_json::from_str(include_str!("../examples/optimization_flap_positive.json")).unwrap();
-    let o = v.as_object_mut().unwrap();
-    for k in ["design_variables", "constraints", "optimizer"] {
-        o.remove(k);
-    }
-    o.insert("kind".into(), json!("analysis"));
-    o.insert(
-        "settings".into(),
-        json!({"structure": "moderate_deflection"}),
-    );
+    let mut v = analysis_job(include_str!("../examples/optimization_flap_positive.json"));
+    v["settings"] = json!({"structure": "moderate_deflection"});
     let (_, case, _) = case_from_job(&v).unwrap();
     assert_eq!(case.settings.structure, StructuralModel::ModerateDeflection);
     case

@@ -20,14 +20,10 @@ use serde_json::{json, Value};
 
 const NAMES: [&str; 3] = ["theta1", "theta2", "theta3"];
 
+mod numeric;
+
 fn job(theta: [f64; 3]) -> Value {
-    let mut v: Value =
-        serde_json::from_str(include_str!("../examples/optimization_uncoupled.json")).unwrap();
-    let o = v.as_object_mut().unwrap();
-    for k in ["design_variables", "constraints", "optimizer"] {
-        o.remove(k);
-    }
-    o.insert("kind".into(), json!("analysis"));
+    let mut v = numeric::analysis_job(include_str!("../examples/optimization_uncoupled.json"));
     for (n, t) in NAMES.iter().zip(theta) {
         v["blade"]["spar"]["design_variables"][n] = json!(t);
     }

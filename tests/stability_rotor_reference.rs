@@ -18,17 +18,12 @@ use rotoropt::spec::analysis::case_from_job;
 use rotoropt::stability::{
     floquet_eigen, identify_modes, monodromy, ModalCoordinate, PeriodicSystem, PERIOD,
 };
-use serde_json::{json, Value};
+use serde_json::Value;
+
+mod numeric;
 
 fn job() -> Value {
-    let mut v: Value =
-        serde_json::from_str(include_str!("../examples/optimization_uncoupled.json")).unwrap();
-    let o = v.as_object_mut().unwrap();
-    for k in ["design_variables", "constraints", "optimizer"] {
-        o.remove(k);
-    }
-    o.insert("kind".into(), json!("analysis"));
-    v
+    numeric::analysis_job(include_str!("../examples/optimization_uncoupled.json"))
 }
 
 /// Φ(2π) by classical RK4 with full matrix products, `fill(ψ)` giving A(ψ) (the transition

@@ -1,5 +1,5 @@
-//! Numerical test helpers shared by the tangent checks: a deterministic random source and the
-//! relative difference they compare with.
+//! Helpers shared by the numerical tests: a deterministic random source, the relative
+//! difference the tangent checks compare with, and a study document as an analysis job.
 #![allow(dead_code)]
 
 use nalgebra::DVector;
@@ -36,4 +36,16 @@ pub fn rel_diff(a: &[f64], b: &[f64]) -> f64 {
     } else {
         diff / scale
     }
+}
+
+/// An `optimization` study document (e.g. `include_str!("../examples/optimization_uncoupled.json")`)
+/// as the `analysis` job of its starting design: kind changed, the optimizer's members removed.
+pub fn analysis_job(study: &str) -> serde_json::Value {
+    let mut v: serde_json::Value = serde_json::from_str(study).expect("study JSON parses");
+    let o = v.as_object_mut().expect("study is a JSON object");
+    for k in ["design_variables", "constraints", "optimizer"] {
+        o.remove(k);
+    }
+    o.insert("kind".into(), serde_json::json!("analysis"));
+    v
 }
