@@ -204,9 +204,20 @@ pub fn modal_model_with_parts(
     let coriolis = phi.transpose() * &asm0.g * &phi;
     let structural_mass = phi.transpose() * &asm0.m * &phi;
     let mut points = Vec::new();
-    // The modes as full-DOF vectors, for the moderate-deflection data.
-    let q_full = &asm0.recovery * &phi;
-    for (x, weight) in blade.quadrature(settings.span_points_per_element) {
+    let stations = blade.quadrature(settings.span_points_per_element);
+    // The modes as full-DOF vectors and the foreshortening matrices at every station, for the
+    // moderate-deflection data.
+    let (q_full, mut foreshortening) = match settings.structure {
+        StructuralModel::Linear => (DMatrix::zeros(0, 0), Vec::new()),
+        StructuralModel::ModerateDeflection => {
+            let q = &asm0.recovery * &phi;
+            let xs: Vec<f64> = stations.iter().map(|&(x, _)| x).collect();
+            let a = blade.slope_grams(&q, &q, &xs);
+            (q, a)
+        }
+    };
+    foreshortening.reverse();
+    for (x, weight) in stations {
         let props = &blade
             .elements()
             .iter()
@@ -214,12 +225,9 @@ pub fn modal_model_with_parts(
             .unwrap_or(&blade.elements()[blade.elements().len() - 1])
             .props;
         let shapes = blade.field_matrix(&asm0, x) * &phi;
-        let moderate = match settings.structure {
-            StructuralModel::Linear => None,
-            StructuralModel::ModerateDeflection => {
-                Some(moderate_point(blade, &props.stiffness, &q_full, x))
-            }
-        };
+        let moderate = foreshortening
+            .pop()
+            .map(|a| moderate_point(blade, &props.stiffness, &q_full, x, a));
         points.push(SpanPoint {
             x,
             weight,
@@ -248,18 +256,20 @@ pub fn modal_model_with_parts(
 }
 
 /// The moderate-deflection data of one span point (§3.7, [`crate::response::moderate`]) for the
-/// modes `q_full` (full-DOF columns) and the section stiffness there.
+/// modes `q_full` (full-DOF columns), the section stiffness there and its foreshortening matrix
+/// (`BladeModel::slope_grams` of the modes).
 pub fn moderate_point(
     blade: &BladeModel,
     k_sec: &nalgebra::Matrix6<f64>,
     q_full: &DMatrix<f64>,
     x: f64,
+    foreshortening: DMatrix<f64>,
 ) -> ModeratePoint {
     let strains = blade.pitch_free_strains_of(q_full, x);
     ModeratePoint {
         moment_shapes: bending_moment_shapes(k_sec, &strains),
         bending: bending_block(k_sec),
-        foreshortening: blade.slope_gram(q_full, q_full, x),
+        foreshortening,
     }
 }
 

@@ -44,31 +44,40 @@ impl BladeModel {
     }
 
     /// ∫_e^x (a_v′ᵀ b_v′ + a_w′ᵀ b_w′) dξ for the slope fields of the columns of `a` and `b`
-    /// (full-DOF vectors): ncols(a) × ncols(b), exact for the Hermite slopes. With a = b this
-    /// is the foreshortening matrix A(x) of the module docs; (a, b) = (dq, q) gives its
-    /// tangent's halves.
-    pub fn slope_gram(&self, a: &DMatrix<f64>, b: &DMatrix<f64>, x: f64) -> DMatrix<f64> {
-        let mut out = DMatrix::zeros(a.ncols(), b.ncols());
-        let Some((last, xi_end)) = self.locate(x) else {
-            return out;
-        };
+    /// (full-DOF vectors) at every radius of `xs`: ncols(a) × ncols(b) each, exact for the
+    /// Hermite slopes. With a = b these are the foreshortening matrices A(x) of the module docs;
+    /// (a, b) = (dq, q) gives half of their tangent. One sweep from the root: each whole element
+    /// is integrated once and the integrals accumulated, so the cost grows with the elements
+    /// plus the stations, not with their product (the modal model asks at every span point).
+    pub fn slope_grams(&self, a: &DMatrix<f64>, b: &DMatrix<f64>, xs: &[f64]) -> Vec<DMatrix<f64>> {
+        let zero = || DMatrix::zeros(a.ncols(), b.ncols());
         let gauss = gauss_legendre(SLOPE_GAUSS_POINTS);
-        for e in 0..=last {
+        // ∫ over [ξ = 0, ξ = span] of element e.
+        let partial = |e: usize, span: f64| {
+            let mut out = zero();
             let el = &self.elements[e];
-            let span = if e == last { xi_end } else { 1.0 };
-            if span <= 0.0 {
-                continue;
+            if span > 0.0 {
+                for &(g, wg) in &gauss {
+                    let f = field_rows(g * span, el.length);
+                    let (sa, sb) = (self.slopes(a, e, &f), self.slopes(b, e, &f));
+                    out.gemm(wg * span * el.length, &sa.transpose(), &sb, 1.0);
+                }
             }
-            for &(g, wg) in &gauss {
-                let xi = g * span;
-                let f = field_rows(xi, el.length);
-                let sa = self.slopes(a, e, &f);
-                let sb = self.slopes(b, e, &f);
-                let w = wg * span * el.length;
-                out.gemm(w, &sa.transpose(), &sb, 1.0);
-            }
+            out
+        };
+        // before[e] = ∫ from the root to element e's inboard end.
+        let mut before = Vec::with_capacity(self.elements.len());
+        let mut acc = zero();
+        for e in 0..self.elements.len() {
+            before.push(acc.clone());
+            acc += partial(e, 1.0);
         }
-        out
+        xs.iter()
+            .map(|&x| match self.locate(x) {
+                Some((e, xi)) => &before[e] + partial(e, xi),
+                None => zero(),
+            })
+            .collect()
     }
 
     /// The slope rows (v′, w′) of the columns of `q_full` in element `e`: 2 × ncols.

@@ -95,18 +95,20 @@ impl ModalTangent {
             .collect();
         let moderate = if model.points.iter().any(|pt| pt.moderate.is_some()) {
             let q = &asm0.recovery * phi;
+            let xs: Vec<f64> = model.points.iter().map(|pt| pt.x).collect();
+            // dA = G + Gᵀ with G = ∫(dS_v′ᵀS_v′ + dS_w′ᵀS_w′).
+            let halves = blade.slope_grams(&dq, &q, &xs);
             Some(
                 model
                     .points
                     .iter()
-                    .map(|pt| {
+                    .zip(halves)
+                    .map(|(pt, half)| {
                         let e = blade.locate(pt.x).map_or(0, |(e, _)| e);
                         let k = &blade.elements()[e].props.stiffness;
                         let dk = &dk_sec[e];
                         let strains = blade.pitch_free_strains_of(&q, pt.x);
                         let dstrains = blade.pitch_free_strains_of(&dq, pt.x);
-                        // dA = G + Gᵀ with G = ∫(dS_v′ᵀS_v′ + dS_w′ᵀS_w′): one integral.
-                        let half = blade.slope_gram(&dq, &q, pt.x);
                         ModerateTangent {
                             moment_shapes: bending_moment_shapes(dk, &strains)
                                 + bending_moment_shapes(k, &dstrains),
