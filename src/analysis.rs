@@ -207,7 +207,7 @@ pub fn modal_model_with_parts(
     let stations = blade.quadrature(settings.span_points_per_element);
     // The modes as full-DOF vectors and the foreshortening matrices at every station, for the
     // moderate-deflection data.
-    let (q_full, mut foreshortening) = match settings.structure {
+    let (q_full, foreshortening) = match settings.structure {
         StructuralModel::Linear => (DMatrix::zeros(0, 0), Vec::new()),
         StructuralModel::ModerateDeflection => {
             let q = &asm0.recovery * &phi;
@@ -216,7 +216,7 @@ pub fn modal_model_with_parts(
             (q, a)
         }
     };
-    foreshortening.reverse();
+    let mut foreshortening = foreshortening.into_iter();
     for (x, weight) in stations {
         let props = &blade
             .elements()
@@ -226,7 +226,7 @@ pub fn modal_model_with_parts(
             .props;
         let shapes = blade.field_matrix(&asm0, x) * &phi;
         let moderate = foreshortening
-            .pop()
+            .next()
             .map(|a| moderate_point(blade, &props.stiffness, &q_full, x, a));
         points.push(SpanPoint {
             x,
