@@ -941,6 +941,39 @@ impl crate::stability::PeriodicSystem for LinearizedRotor<'_> {
     /// [`linear_matrix`] without its allocations: the tangents from
     /// [`RotorSystem::force_tangent_into`] (bitwise those of `force_generic`) and the same
     /// assembly, into `a`.
+    /// The stage matrices in contiguous chunks, one per thread of rayon's pool
+    /// (`RAYON_NUM_THREADS`; the linear algebra inside stays sequential), each chunk with its own
+    /// buffers: every A(ψ_k) is the one [`Self::fill`] gives, whichever thread computed it.
+    fn fill_all(&mut self, psis: &[f64], out: &mut [DMatrix<f64>]) {
+        use rayon::prelude::*;
+        let threads = rayon::current_num_threads().max(1);
+        if threads == 1 || psis.len() < 2 {
+            for (&psi, a) in psis.iter().zip(out.iter_mut()) {
+                self.fill(psi, a);
+            }
+            return;
+        }
+        let chunk = psis.len().div_ceil(threads);
+        let (system, response, index, mass_inv) =
+            (&self.system, self.response, &self.index, &self.mass_inv);
+        out.par_chunks_mut(chunk)
+            .zip(psis.par_chunks(chunk))
+            .for_each(|(outs, azimuths)| {
+                let mut tangent = ForceTangent::new(system);
+                let (mut p, mut pd) = (DVector::zeros(0), DVector::zeros(0));
+                for (a, &psi) in outs.iter_mut().zip(azimuths) {
+                    response.state_into(psi, &mut p, &mut pd);
+                    system.force_tangent_into(psi, &p, &pd, &mut tangent);
+                    linear_matrix_from_tangents(
+                        index,
+                        mass_inv,
+                        tangent.df_dp(),
+                        tangent.df_dpdot(),
+                        a,
+                    );
+                }
+            });
+    }
     fn fill(&mut self, psi: f64, a: &mut DMatrix<f64>) {
         self.response.state_into(psi, &mut self.p, &mut self.pd);
         self.system

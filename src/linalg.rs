@@ -3,7 +3,9 @@
 //!
 //! faer runs sequentially here ([`sequential`]): the matrices are a few hundred rows, where
 //! rayon's thread hand-offs cost more than they save (a quarter of a trimmed analysis went to
-//! futex waits when it was left parallel), and the service parallelizes across jobs instead.
+//! futex waits when it was left parallel). Parallelism is coarse instead: across jobs in the
+//! service, and across the independent Floquet stage matrices of one analysis
+//! ([`crate::analysis::LinearizedRotor`]), a few milliseconds of work per hand-off.
 
 use faer::linalg::solvers::Solve;
 use faer::{MatMut, MatRef};

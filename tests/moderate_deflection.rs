@@ -107,7 +107,7 @@ fn bending_torsion_energy_is_the_cubic_term_of_the_section_energy() {
     let q_full = &parts.basis.recovery * &parts.phi;
     let mut rng = Lcg(11);
     let n = model.labels.len();
-    let mut ws = Workspace::new(n, 1);
+    let mut ws = Workspace::new(n);
     for k in [2, 9, 17] {
         let pt = &model.points[k];
         let md = pt.moderate.as_ref().unwrap();
@@ -163,7 +163,7 @@ impl PointForce<'_> {
     }
     fn force(&self, p: &DVector<f64>, pd: &DVector<f64>) -> DVector<f64> {
         let mut f = DVector::zeros(p.len());
-        let mut ws = Workspace::new(p.len(), 0);
+        let mut ws = Workspace::new(p.len());
         self.md.add_force(
             &mut f,
             &self.input,
@@ -199,7 +199,7 @@ fn force_is_minus_the_energy_gradient_plus_the_axial_load() {
     let (model, _) = model_of(&case);
     let n = model.labels.len();
     let mut rng = Lcg(13);
-    let mut ws = Workspace::new(n, 1);
+    let mut ws = Workspace::new(n);
     for k in [0, 8, 19] {
         let pt = &model.points[k];
         let md = pt.moderate.as_ref().unwrap();
@@ -243,11 +243,11 @@ fn point_tangents_match_central_differences() {
             DMatrix::zeros(n, n),
             DMatrix::zeros(n, n),
         );
-        let mut ws = Workspace::new(n, 1);
+        let mut ws = Workspace::new(n);
         pf.md.add_force_and_tangent(
             &mut f,
             &mut a,
-            0,
+            &mut b,
             &pf.input,
             &p,
             &pd,
@@ -257,14 +257,13 @@ fn point_tangents_match_central_differences() {
             &(&pf.px.2 * pt.weight),
             &mut ws,
         );
-        ws.finish_tangents(&mut a, &mut b);
         assert!(rel_diff(f.as_slice(), pf.force(&p, &pd).as_slice()) < 1e-15);
         // The tangent-only entry point (the Floquet path's) gives the same matrices.
         let (mut a_only, mut b_only) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n));
-        let mut ws = Workspace::new(n, 1);
+        let mut ws = Workspace::new(n);
         pf.md.add_tangent(
             a_only.as_mut_slice(),
-            0,
+            b_only.as_mut_slice(),
             &pf.input,
             &p,
             &pd,
@@ -274,7 +273,6 @@ fn point_tangents_match_central_differences() {
             &(&pf.px.2 * pt.weight),
             &mut ws,
         );
-        ws.finish_tangents(&mut a_only, &mut b_only);
         assert_eq!(a_only, a);
         assert_eq!(b_only, b);
         let fd_p = central_jacobian(|q| pf.force(q, &pd), &p, 1e-6);
@@ -329,7 +327,7 @@ fn trim_tangent_matches_differences_in_pitch_and_axial_load() {
         let zero = DVector::zeros(n);
         let force = |th: f64, px: f64| {
             let mut f = DVector::zeros(n);
-            let mut ws = Workspace::new(n, 1);
+            let mut ws = Workspace::new(n);
             md.add_force(&mut f, &input(&model, k, th), &p, &zero, 0.0, px, &mut ws);
             f
         };
@@ -337,7 +335,7 @@ fn trim_tangent_matches_differences_in_pitch_and_axial_load() {
         let fd_px = (force(theta, h) - force(theta, -h)) / (2.0 * h);
         // Column 0: a unit pitch derivative; column 1: a unit axial-load derivative.
         let mut out = DMatrix::zeros(n, 6);
-        let mut ws = Workspace::new(n, 1);
+        let mut ws = Workspace::new(n);
         let dpx = [0.0, 1.0, 0.0, 0.0, 0.0, 0.0];
         md.add_trim_tangent(
             &mut out,
@@ -420,7 +418,7 @@ fn static_tip_deflection_has_no_axial_locking() {
     // Newton on K̄(0) p − F_md(p) = Q (static: ṗ = 0, no aerodynamics).
     let kbar = model.stiffness.value(0.0);
     let mut p = DVector::zeros(n);
-    let mut ws = Workspace::new(n, model.points.len());
+    let mut ws = Workspace::new(n);
     let zero = DVector::zeros(n);
     for _ in 0..20 {
         let (mut f, mut a, mut b) = (
@@ -432,7 +430,7 @@ fn static_tip_deflection_has_no_axial_locking() {
             pt.moderate.as_ref().unwrap().add_force_and_tangent(
                 &mut f,
                 &mut a,
-                k,
+                &mut b,
                 &input(&model, k, pt.builtin_pitch),
                 &p,
                 &zero,
@@ -443,7 +441,6 @@ fn static_tip_deflection_has_no_axial_locking() {
                 &mut ws,
             );
         }
-        ws.finish_tangents(&mut a, &mut b);
         let r = &kbar * &p - f - &q;
         let jac = &kbar - a;
         let dp = jac.lu().solve(&r).unwrap();

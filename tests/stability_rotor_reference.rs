@@ -127,3 +127,31 @@ fn trimmed_rotor_exponents_equal_the_reference_evaluation() {
         modes.len()
     );
 }
+
+/// The stage matrices are evaluated in parallel chunks (`LinearizedRotor::fill_all`, rayon's
+/// pool): Φ(2π) must not depend on how many threads share them. Reference: the same analysis
+/// in a one-thread pool; required agreement: exact (every A(ψ_k) is computed by the same
+/// operations on the same inputs, whichever thread does it).
+#[test]
+fn monodromy_does_not_depend_on_the_thread_count() {
+    let (_, case, _) = case_from_job(&job()).unwrap();
+    let (model, _, _) = modal_model_with_parts(&case.blade, &case.settings).unwrap();
+    let trimmed = trimmed_response(&case, &model).unwrap();
+    let x = trimmed.trim_unknowns();
+    let flight = flight_condition(&case, &x);
+    let labels = &case.settings.stability_modes;
+    let phi_with = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut lin = LinearizedRotor::new(&model, &flight, &trimmed.response, labels).unwrap();
+            monodromy(&mut lin, &case.settings.floquet).unwrap().phi
+        })
+    };
+    let one = phi_with(1);
+    for threads in [2, 3] {
+        assert_eq!(phi_with(threads), one, "{threads} threads");
+    }
+}

@@ -103,30 +103,13 @@ pub struct Workspace<T: Scalar = f64> {
     s_phi: DVector<T>,
     s_v: DVector<T>,
     s_u: DVector<T>,
-    /// The tangents' low-rank factors of every span point, ∂F/∂p += L_p R_p and
-    /// ∂F/∂ṗ += L_v R_v ([`P_RANK`], [`V_RANK`] columns per point), applied as one product each
-    /// by [`Self::finish_tangents`] instead of eleven rank-one updates per point.
-    l_p: DMatrix<T>,
-    r_p: DMatrix<T>,
-    l_v: DMatrix<T>,
-    r_v: DMatrix<T>,
 }
 
-/// Rank of one point's ∂F/∂p factor (module docs: the Hessian of ΔU, the tension, the lag
-/// Coriolis and the axial terms), and of its ∂F/∂ṗ factor.
-const P_RANK: usize = 9;
-const V_RANK: usize = 3;
-
 impl<T: Scalar> Workspace<T> {
-    /// Buffers for n modes and the tangent factors of `points` span points (0 if only forces
-    /// are evaluated).
-    pub fn new(n: usize, points: usize) -> Self {
+    /// Buffers for n modes.
+    pub fn new(n: usize) -> Self {
         let z = DVector::<T>::zeros(n);
         Self {
-            l_p: DMatrix::zeros(n, P_RANK * points),
-            r_p: DMatrix::zeros(P_RANK * points, n),
-            l_v: DMatrix::zeros(n, V_RANK * points),
-            r_v: DMatrix::zeros(V_RANK * points, n),
             ka: z.clone(),
             kb: z.clone(),
             r5: z.clone(),
@@ -138,12 +121,6 @@ impl<T: Scalar> Workspace<T> {
             s_v: z.clone(),
             s_u: z,
         }
-    }
-
-    /// ∂F/∂p += L_p R_p and ∂F/∂ṗ += L_v R_v over every point's factors.
-    pub fn finish_tangents(&self, df_dp: &mut DMatrix<T>, df_dpdot: &mut DMatrix<T>) {
-        T::gemm_acc(df_dp, &self.l_p, &self.r_p);
-        T::gemm_acc(df_dpdot, &self.l_v, &self.r_v);
     }
 }
 
@@ -192,25 +169,6 @@ fn quadratic_form<T: Scalar>(a: &DMatrix<T>, v: &DVector<T>) -> T {
         acc += s * vj;
     }
     acc
-}
-
-/// Column `c` of `l` := a and row `c` of `r` := s·b (one rank-one term of a factor pair).
-#[inline]
-fn set_term<T: Scalar>(
-    l: &mut DMatrix<T>,
-    r: &mut DMatrix<T>,
-    c: usize,
-    a: &DVector<T>,
-    s: T,
-    b: &DVector<T>,
-) {
-    let n = a.len();
-    l.as_mut_slice()[c * n..(c + 1) * n].copy_from_slice(a.as_slice());
-    let k = r.nrows();
-    let rs = r.as_mut_slice();
-    for (j, &bj) in b.as_slice().iter().enumerate() {
-        rs[j * k + c] = s * bj;
-    }
 }
 
 impl<T: Scalar> ModeratePoint<T> {
@@ -273,14 +231,32 @@ impl<T: Scalar> ModeratePoint<T> {
         mat_vec(&self.foreshortening, p, &mut ws.a_p);
         if full {
             mat_vec(&self.foreshortening, pdot, &mut ws.a_pdot);
-            for i in 0..p.len() {
-                let (sv2, sw2) = (sh[(row::V_XX, i)], sh[(row::W_XX, i)]);
-                let ka = sw2 * c - sv2 * s;
-                let kb = sv2 * c + sw2 * s;
-                ws.ka[i] = ka;
-                ws.kb[i] = kb;
-                ws.r5[i] = ms[(0, i)] + ka * k55 + kb * k56;
-                ws.r6[i] = ms[(1, i)] + ka * k56 + kb * k66;
+            let Workspace {
+                ka,
+                kb,
+                r5,
+                r6,
+                s_phi,
+                s_v,
+                s_u,
+                ..
+            } = ws;
+            for (i, (col, mcol)) in sh
+                .as_slice()
+                .chunks_exact(nrows)
+                .zip(ms.as_slice().chunks_exact(2))
+                .enumerate()
+            {
+                let (sv2, sw2) = (col[row::V_XX], col[row::W_XX]);
+                let kai = sw2 * c - sv2 * s;
+                let kbi = sv2 * c + sw2 * s;
+                ka[i] = kai;
+                kb[i] = kbi;
+                r5[i] = mcol[0] + kai * k55 + kbi * k56;
+                r6[i] = mcol[1] + kai * k56 + kbi * k66;
+                s_phi[i] = col[row::PHI];
+                s_v[i] = col[row::V];
+                s_u[i] = col[row::U];
             }
         }
         PointScalars {
@@ -376,7 +352,7 @@ impl<T: Scalar> ModeratePoint<T> {
         }
     }
 
-    /// [`Self::add_force`] and the point's tangent factors in slot `slot` of `ws`
+    /// [`Self::add_force`] and the point's tangents added to `df_dp`, `df_dpdot`
     /// ([`Self::add_tangent`]); `dpx_dp`, `dpx_dpdot` are w·∂p_x/∂p and w·∂p_x/∂ṗ (the
     /// weighted axial-load gradients the strip tangent already gives).
     #[allow(clippy::too_many_arguments)]
@@ -384,7 +360,7 @@ impl<T: Scalar> ModeratePoint<T> {
         &self,
         f: &mut DVector<T>,
         df_dp: &mut DMatrix<T>,
-        slot: usize,
+        df_dpdot: &mut DMatrix<T>,
         input: &PointInput<'_, T>,
         p: &DVector<T>,
         pdot: &DVector<T>,
@@ -396,21 +372,26 @@ impl<T: Scalar> ModeratePoint<T> {
     ) {
         let sc = self.prepare(input, p, pdot, ws, true);
         self.add_prepared_force(f, input, p, pdot, v_dot, p_x, ws, sc);
-        let df_dp = df_dp.as_mut_slice();
         self.prepared_tangent(
-            df_dp, slot, input, sc.phi, v_dot, p_x, dpx_dp, dpx_dpdot, ws,
+            df_dp.as_mut_slice(),
+            df_dpdot.as_mut_slice(),
+            input,
+            sc.phi,
+            v_dot,
+            p_x,
+            dpx_dp,
+            dpx_dpdot,
+            ws,
         );
     }
 
-    /// The tangents of the point's terms alone (no F): the full-rank tension part is added to
-    /// `df_dp` here, the low-rank rest goes to slot `slot` of `ws`, and
-    /// [`Workspace::finish_tangents`] adds every point's factors at the end. Arguments as
-    /// [`Self::add_force_and_tangent`].
+    /// The tangents of the point's terms alone (no F), added to the column-major n × n
+    /// `df_dp` and `df_dpdot`. Arguments as [`Self::add_force_and_tangent`].
     #[allow(clippy::too_many_arguments)]
     pub fn add_tangent(
         &self,
         df_dp: &mut [T],
-        slot: usize,
+        df_dpdot: &mut [T],
         input: &PointInput<'_, T>,
         p: &DVector<T>,
         pdot: &DVector<T>,
@@ -422,73 +403,88 @@ impl<T: Scalar> ModeratePoint<T> {
     ) {
         let sc = self.prepare(input, p, pdot, ws, true);
         self.prepared_tangent(
-            df_dp, slot, input, sc.phi, v_dot, p_x, dpx_dp, dpx_dpdot, ws,
+            df_dp, df_dpdot, input, sc.phi, v_dot, p_x, dpx_dp, dpx_dpdot, ws,
         );
     }
 
     /// The tangent part, with `ws` holding this point's [`Self::prepare`]d vectors.
+    ///
+    /// ∂F/∂p gains −w ∇²ΔU = −w [S_φ Xᵀ + X S_φᵀ + φ(−R5 kbᵀ − kb R5ᵀ + R6 kaᵀ + ka R6ᵀ)], the
+    /// tension −w (p_x + 2m v̇) A with its load gradient −A p ⊗ w∂p_x/∂p, the lag Coriolis
+    /// 2m w S_v (Aṗ)ᵀ and the axial −m w S_u (A p)ᵀ; ∂F/∂ṗ gains
+    /// −A p ⊗ (w∂p_x/∂ṗ + 2m w S_v) + 2m w S_v (A p)ᵀ. Nine rank-one terms and the tension, added
+    /// column by column: each column is one pass of ten n-vector multiply–adds over contiguous
+    /// slices, which the compiler vectorizes (n = 8 is one AVX-512 register per vector).
     #[allow(clippy::too_many_arguments)]
     fn prepared_tangent(
         &self,
         df_dp: &mut [T],
-        slot: usize,
+        df_dpdot: &mut [T],
         input: &PointInput<'_, T>,
         phi: T,
         v_dot: T,
         p_x: T,
         dpx_dp: &DVector<T>,
         dpx_dpdot: &DVector<T>,
-        ws: &mut Workspace<T>,
+        ws: &Workspace<T>,
     ) {
-        let sh = input.shapes;
+        let n = ws.x.len();
         let (w, m) = (input.weight, input.mass);
-        for i in 0..ws.s_phi.len() {
-            ws.s_phi[i] = sh[(row::PHI, i)];
-            ws.s_v[i] = sh[(row::V, i)];
-            ws.s_u[i] = sh[(row::U, i)];
-        }
-        // The tension of the axial loads, −w (p_x + 2m v̇) A: full rank, added directly.
         let tension = (p_x + v_dot * (2.0 * m)) * w;
-        for (d, &a) in df_dp.iter_mut().zip(self.foreshortening.iter()) {
-            *d -= a * tension;
-        }
         let neg_w = T::from(-w);
         let pw = phi * w;
-        let two_mw = T::from(2.0 * m * w);
-        let Workspace {
-            ka,
-            kb,
-            r5,
-            r6,
-            x,
-            a_p,
-            a_pdot,
-            s_phi,
-            s_v,
-            s_u,
-            l_p,
-            r_p,
-            l_v,
-            r_v,
-        } = ws;
-        let c = P_RANK * slot;
-        // −w ∇²ΔU = −w [S_φ Xᵀ + X S_φᵀ + φ(−R5 kbᵀ − kb R5ᵀ + R6 kaᵀ + ka R6ᵀ)].
-        set_term(l_p, r_p, c, s_phi, neg_w, x);
-        set_term(l_p, r_p, c + 1, x, neg_w, s_phi);
-        set_term(l_p, r_p, c + 2, r5, pw, kb);
-        set_term(l_p, r_p, c + 3, kb, pw, r5);
-        set_term(l_p, r_p, c + 4, r6, -pw, ka);
-        set_term(l_p, r_p, c + 5, ka, -pw, r6);
-        // Tension's load gradient −A p ⊗ w∂p_x/∂p; lag Coriolis 2m w S_v (Aṗ)ᵀ; axial
-        // −m w S_u (A p)ᵀ.
-        set_term(l_p, r_p, c + 6, a_p, T::from(-1.0), dpx_dp);
-        set_term(l_p, r_p, c + 7, s_v, two_mw, a_pdot);
-        set_term(l_p, r_p, c + 8, s_u, T::from(-m * w), a_p);
-        // ∂/∂ṗ: −A p ⊗ (w∂p_x/∂ṗ + 2m w S_v) + 2m w S_v (A p)ᵀ.
-        let c = V_RANK * slot;
-        set_term(l_v, r_v, c, a_p, T::from(-1.0), dpx_dpdot);
-        set_term(l_v, r_v, c + 1, a_p, -two_mw, s_v);
-        set_term(l_v, r_v, c + 2, s_v, two_mw, a_p);
+        let two_mw = 2.0 * m * w;
+        let mw = m * w;
+        let s_phi = &ws.s_phi.as_slice()[..n];
+        let x = &ws.x.as_slice()[..n];
+        let r5 = &ws.r5.as_slice()[..n];
+        let kb = &ws.kb.as_slice()[..n];
+        let r6 = &ws.r6.as_slice()[..n];
+        let ka = &ws.ka.as_slice()[..n];
+        let a_p = &ws.a_p.as_slice()[..n];
+        let s_v = &ws.s_v.as_slice()[..n];
+        let s_u = &ws.s_u.as_slice()[..n];
+        let a_pdot = &ws.a_pdot.as_slice()[..n];
+        let dpx = &dpx_dp.as_slice()[..n];
+        let dpx_v = &dpx_dpdot.as_slice()[..n];
+        let fs = self.foreshortening.as_slice();
+        for (j, (col, a_col)) in df_dp
+            .chunks_exact_mut(n)
+            .zip(fs.chunks_exact(n))
+            .enumerate()
+        {
+            // The coefficients of column j of each rank-one term.
+            let c = [
+                x[j] * neg_w,
+                s_phi[j] * neg_w,
+                kb[j] * pw,
+                r5[j] * pw,
+                -(ka[j] * pw),
+                -(r6[j] * pw),
+                -dpx[j],
+                a_pdot[j] * two_mw,
+                -(a_p[j] * mw),
+            ];
+            for i in 0..n {
+                col[i] += s_phi[i] * c[0]
+                    + x[i] * c[1]
+                    + r5[i] * c[2]
+                    + kb[i] * c[3]
+                    + r6[i] * c[4]
+                    + ka[i] * c[5]
+                    + a_p[i] * c[6]
+                    + s_v[i] * c[7]
+                    + s_u[i] * c[8]
+                    - a_col[i] * tension;
+            }
+        }
+        for (j, col) in df_dpdot.chunks_exact_mut(n).enumerate() {
+            let c_ap = -dpx_v[j] - s_v[j] * two_mw;
+            let c_sv = a_p[j] * two_mw;
+            for i in 0..n {
+                col[i] += a_p[i] * c_ap + s_v[i] * c_sv;
+            }
+        }
     }
 }
 

@@ -222,13 +222,13 @@ impl<'a, T: Scalar> RotorSystem<'a, T> {
         self.model.points.iter().any(|pt| pt.moderate.is_some())
     }
 
-    /// The moderate-deflection buffers for one evaluation (tangent factors for `slots` points),
-    /// empty — no allocation — for the linear model, whose hot paths never touch them.
-    fn moderate_workspace(&self, slots: usize) -> Workspace<T> {
+    /// The moderate-deflection buffers for one evaluation, empty — no allocation — for the
+    /// linear model, whose hot paths never touch them.
+    fn moderate_workspace(&self) -> Workspace<T> {
         if self.has_moderate_terms() {
-            Workspace::new(self.model.labels.len(), slots)
+            Workspace::new(self.model.labels.len())
         } else {
-            Workspace::new(0, 0)
+            Workspace::new(0)
         }
     }
 
@@ -352,7 +352,7 @@ impl<'a, T: Scalar> RotorSystem<'a, T> {
         let (tc, _, _) = self.flight.control_pitch(psi);
         let tc_sc = tc.sin_cos();
         let mut f = -(self.model.stiffness.value(tc) * p) - &self.model.coriolis * pdot;
-        let mut ws = self.moderate_workspace(0);
+        let mut ws = self.moderate_workspace();
         for pt in &self.model.points {
             let y = &pt.shapes * p;
             let ydot = &pt.shapes * pdot;
@@ -436,7 +436,7 @@ impl RotorSystem<'_> {
         let nc = self.flight.airfoil.noncirculatory;
         let mut y = DVector::<f64>::zeros(row::COUNT);
         let mut ydot = DVector::<f64>::zeros(row::COUNT);
-        let mut ws = self.moderate_workspace(0);
+        let mut ws = self.moderate_workspace();
         for pt in &self.model.points {
             pt.shapes.mul_to(p, &mut y);
             pt.shapes.mul_to(pdot, &mut ydot);
@@ -566,7 +566,7 @@ impl<T: Scalar> RotorSystem<'_, T> {
         let mut y = DVector::<T>::zeros(row::COUNT);
         let mut ydot = DVector::<T>::zeros(row::COUNT);
         let moderate = self.has_moderate_terms();
-        let mut ws = self.moderate_workspace(self.model.points.len());
+        let mut ws = self.moderate_workspace();
         let nm = if moderate { n } else { 0 };
         let (mut dpx_dp, mut dpx_dpdot) = (DVector::<T>::zeros(nm), DVector::<T>::zeros(nm));
         for (ip, pt) in self.model.points.iter().enumerate() {
@@ -615,7 +615,7 @@ impl<T: Scalar> RotorSystem<'_, T> {
                 md.add_force_and_tangent(
                     &mut f,
                     &mut df_dp,
-                    ip,
+                    &mut df_dpdot,
                     &pt.moderate_input(tc_sc),
                     p,
                     pdot,
@@ -630,9 +630,6 @@ impl<T: Scalar> RotorSystem<'_, T> {
         // Σ_points w S_outᵀ G S_in as one product (BLAS-like kernels for f64).
         T::gemm_acc(&mut df_dp, &self.out_shapes, &a_disp);
         T::gemm_acc(&mut df_dpdot, &self.out_shapes, &a_rate);
-        if moderate {
-            ws.finish_tangents(&mut df_dp, &mut df_dpdot);
-        }
         (f, df_dp, df_dpdot)
     }
 
@@ -761,14 +758,11 @@ pub struct ForceTangent<T: Scalar = f64> {
 }
 
 /// The buffers of the moderate-deflection terms in [`RotorSystem::force_tangent_into`]. Their
-/// contributions are added in the order of `force_generic` (−K̄, the per-point tension terms,
-/// the linear product, the low-rank factors), so the sums agree; the factors are applied on
-/// the separate n × n copies here because the product takes whole matrices.
+/// contributions are added in the order of `force_generic` (−K̄, the per-point terms, then the
+/// linear product), so the sums agree.
 #[derive(Debug, Clone)]
 struct ModerateTangent<T: Scalar> {
     ws: Workspace<T>,
-    df_dp: DMatrix<T>,
-    df_dpdot: DMatrix<T>,
     dpx_dp: DVector<T>,
     dpx_dpdot: DVector<T>,
 }
@@ -790,9 +784,7 @@ impl<T: Scalar> ForceTangent<T> {
                 .iter()
                 .any(|pt| pt.moderate.is_some())
                 .then(|| ModerateTangent {
-                    ws: Workspace::new(n, system.model.points.len()),
-                    df_dp: DMatrix::zeros(n, n),
-                    df_dpdot: DMatrix::zeros(n, n),
+                    ws: Workspace::new(n),
                     dpx_dp: DVector::zeros(n),
                     dpx_dpdot: DVector::zeros(n),
                 }),
@@ -880,9 +872,10 @@ impl<T: Scalar> RotorSystem<'_, T> {
                     mt.dpx_dp[j] = a_disp[j * rows + 4 * ip];
                     mt.dpx_dpdot[j] = a_rate[j * rows + 4 * ip];
                 }
+                let (dp, dpd) = tangents.as_mut_slice().split_at_mut(n * n);
                 md.add_tangent(
-                    &mut tangents.as_mut_slice()[..n * n],
-                    ip,
+                    dp,
+                    dpd,
                     &pt.moderate_input(tc_sc),
                     p,
                     pdot,
@@ -895,14 +888,6 @@ impl<T: Scalar> RotorSystem<'_, T> {
             }
         }
         T::gemm_acc(tangents, &self.out_shapes, a);
-        if let Some(mt) = moderate.as_mut() {
-            let (dp, dpd) = tangents.as_mut_slice().split_at_mut(n * n);
-            mt.df_dp.as_mut_slice().copy_from_slice(dp);
-            mt.df_dpdot.as_mut_slice().copy_from_slice(dpd);
-            mt.ws.finish_tangents(&mut mt.df_dp, &mut mt.df_dpdot);
-            dp.copy_from_slice(mt.df_dp.as_slice());
-            dpd.copy_from_slice(mt.df_dpdot.as_slice());
-        }
     }
 
     /// y = S p and ẏ = S ṗ on the field rows the strip kinematics read ([`DISP_ROWS`],

@@ -30,6 +30,86 @@ pub trait PeriodicSystem {
     fn dim(&self) -> usize;
     /// Write A(ψ) into `a` (dim × dim, preallocated; previous contents are arbitrary).
     fn fill(&mut self, psi: f64, a: &mut DMatrix<f64>);
+    /// Write A(ψ_k) into `out[k]` for every azimuth of `psis` (as many as `out`). The default
+    /// calls [`Self::fill`] in order; a system whose evaluations are independent of each other
+    /// (the linearized rotor) may spread them over threads, as long as every A(ψ_k) is the
+    /// value `fill` would give: [`monodromy`] takes its stage values from here.
+    fn fill_all(&mut self, psis: &[f64], out: &mut [DMatrix<f64>]) {
+        for (&psi, a) in psis.iter().zip(out.iter_mut()) {
+            self.fill(psi, a);
+        }
+    }
+}
+
+/// The RK4 stage azimuths of [`integrate`], in its evaluation order: 0, then ψ_i + h/2 and
+/// ψ_i + h for every step i (ψ_i = i·h), computed with the same expressions so that the values
+/// are the same to the bit.
+fn stage_azimuth(k: usize, h: f64) -> f64 {
+    if k == 0 {
+        return 0.0;
+    }
+    let i = (k - 1) / 2;
+    let psi = i as f64 * h;
+    if k % 2 == 1 {
+        psi + 0.5 * h
+    } else {
+        psi + h
+    }
+}
+
+/// How many stage matrices [`Tabulated`] evaluates per batch: enough to keep the threads of
+/// [`PeriodicSystem::fill_all`] busy, few enough to bound the memory (≈ 1.5 KB each for the
+/// paper's 14 states) for any step count.
+const TABLE_BATCH: usize = 256;
+
+/// The stage matrices of [`integrate`] evaluated ahead in batches by
+/// [`PeriodicSystem::fill_all`], then handed out in evaluation order.
+struct Tabulated<'s, S: ?Sized> {
+    system: &'s mut S,
+    h: f64,
+    total: usize,
+    start: usize,
+    next: usize,
+    psis: Vec<f64>,
+    table: Vec<DMatrix<f64>>,
+}
+
+impl<'s, S: PeriodicSystem + ?Sized> Tabulated<'s, S> {
+    fn new(system: &'s mut S, n: usize, steps: usize) -> Self {
+        let h = PERIOD / steps as f64;
+        let total = 2 * steps + 1;
+        let batch = TABLE_BATCH.min(total);
+        Self {
+            system,
+            h,
+            total,
+            start: 0,
+            next: 0,
+            psis: Vec::with_capacity(batch),
+            table: vec![DMatrix::zeros(n, n); batch],
+        }
+    }
+
+    /// The next stage matrix into `a` (its azimuth is `stage_azimuth(next)`).
+    fn next_into(&mut self, a: &mut DMatrix<f64>) {
+        let k = self.next;
+        if k >= self.start + self.psis.len() {
+            let len = self.table.len().min(self.total.saturating_sub(k)).max(1);
+            self.start = k;
+            self.psis.clear();
+            self.psis
+                .extend((k..k + len).map(|j| stage_azimuth(j, self.h)));
+            self.system.fill_all(&self.psis, &mut self.table[..len]);
+        }
+        let t = &self.table[k - self.start];
+        if a.shape() == t.shape() {
+            a.copy_from(t);
+        } else {
+            // A system that resized its matrix: hand the wrong shape on for `eval` to report.
+            *a = t.clone();
+        }
+        self.next += 1;
+    }
 }
 
 /// A periodic system that also provides ∂A/∂D_k for n_params design parameters.
@@ -152,7 +232,10 @@ pub fn monodromy<S: PeriodicSystem + ?Sized>(
     settings: &TransitionSettings,
 ) -> Result<Monodromy, StabilityError> {
     let n = system.dim();
-    let (phi, _, h) = integrate(n, 0, settings, |psi, a, _| system.fill(psi, a))?;
+    // The stage matrices come from `fill_all` in batches (possibly in parallel), in the order
+    // `integrate` asks for them.
+    let mut table = Tabulated::new(system, n, settings.steps_per_period.max(1));
+    let (phi, _, h) = integrate(n, 0, settings, |_, a, _| table.next_into(a))?;
     Ok(Monodromy {
         phi,
         steps: settings.steps_per_period,
