@@ -398,22 +398,26 @@ pub fn hub_loads_of(
     system: &RotorSystem<'_>,
     response: &FetSolution,
 ) -> Result<(Vec<RootLoads>, HubHarmonics), AnalysisError> {
+    use rayon::prelude::*;
     let n = case.settings.azimuth_samples;
-    let mut loads = Vec::with_capacity(n);
     // p̈ = M̄⁻¹F (§5.3) with M̄ factored once; the strip loads of F are reused by the summation.
+    // The azimuth samples are independent: evaluated on rayon's pool, collected in order.
     let mass = system.mass_matrix().clone().lu();
-    for j in 0..n {
-        let psi = 2.0 * std::f64::consts::PI * j as f64 / n as f64;
-        let (p, pd) = response.state(psi);
-        let (f, aero) = system.force_value_with_aero(psi, &p, &pd);
-        let pdd = mass
-            .solve(&f)
-            .filter(|a| a.iter().all(|v| v.is_finite()))
-            .ok_or(FetError::NonFinite { iteration: 0 })?;
-        let (force, moment) =
-            root_loads_with_aero(system, psi, &pdd, &aero, case.blade.root_offset());
-        loads.push(RootLoads { force, moment });
-    }
+    let loads = (0..n)
+        .into_par_iter()
+        .map(|j| {
+            let psi = 2.0 * std::f64::consts::PI * j as f64 / n as f64;
+            let (p, pd) = response.state(psi);
+            let (f, aero) = system.force_value_with_aero(psi, &p, &pd);
+            let pdd = mass
+                .solve(&f)
+                .filter(|a| a.iter().all(|v| v.is_finite()))
+                .ok_or(FetError::NonFinite { iteration: 0 })?;
+            let (force, moment) =
+                root_loads_with_aero(system, psi, &pdd, &aero, case.blade.root_offset());
+            Ok(RootLoads { force, moment })
+        })
+        .collect::<Result<Vec<_>, FetError>>()?;
     let hub = hub_harmonics(&loads, case.n_blades)?;
     Ok((loads, hub))
 }

@@ -40,7 +40,8 @@ pub struct ForceEval {
 }
 
 /// A periodic (period 2π in ψ) second-order system M p̈ = F(ψ, p, ṗ) with constant M.
-pub trait PeriodicSystem {
+/// `Sync`, because the residual evaluates the forces at its quadrature points in parallel.
+pub trait PeriodicSystem: Sync {
     /// Number of generalized coordinates n.
     fn dim(&self) -> usize;
     /// The constant mass matrix M (n × n).
@@ -276,6 +277,43 @@ fn check_force(ev: &ForceEval, n: usize) -> Result<(), FetError> {
 }
 
 /// Assemble the weak-form residual R and Jacobian J at ξ.
+/// The force (and its tangents when asked) at every quadrature point of every element, in
+/// element-major order, evaluated on rayon's pool: the points are independent, and each value
+/// is the one a sequential loop would give, so the residual below does not depend on the
+/// thread count.
+#[allow(clippy::type_complexity)]
+fn quadrature_forces<S: PeriodicSystem + ?Sized>(
+    system: &S,
+    xi: &DVector<f64>,
+    nt: usize,
+    quad: &ElementQuadrature,
+    with_jacobian: bool,
+) -> Vec<(DVector<f64>, ForceEval)> {
+    use rayon::prelude::*;
+    let n = system.dim();
+    let n_nodes = 4 * nt;
+    let nq = quad.s.len();
+    (0..nt * nq)
+        .into_par_iter()
+        .map(|k| {
+            let (e, q) = (k / nq, k % nq);
+            let psi = e as f64 * quad.dpsi + quad.s[q] * quad.dpsi;
+            let (p, pd) = interpolate(xi, e, &quad.h[q], &quad.dh[q], n, n_nodes);
+            // Forces with tangents only when the Jacobian is wanted.
+            let ev = if with_jacobian {
+                system.force(psi, &p, &pd)
+            } else {
+                ForceEval {
+                    f: system.force_value(psi, &p, &pd),
+                    df_dp: DMatrix::zeros(0, 0),
+                    df_dpdot: DMatrix::zeros(0, 0),
+                }
+            };
+            (pd, ev)
+        })
+        .collect()
+}
+
 fn assemble<S: PeriodicSystem + ?Sized>(
     system: &S,
     xi: &DVector<f64>,
@@ -293,48 +331,41 @@ fn assemble<S: PeriodicSystem + ?Sized>(
     } else {
         DMatrix::zeros(0, 0)
     };
-    for e in 0..nt {
-        let psi_e = e as f64 * quad.dpsi;
-        for q in 0..quad.s.len() {
-            let (h, dh, w) = (&quad.h[q], &quad.dh[q], quad.w[q]);
-            let psi = psi_e + quad.s[q] * quad.dpsi;
-            let (p, pd) = interpolate(xi, e, h, dh, n, n_nodes);
-            // Forces with tangents only when the Jacobian is wanted.
-            let (f, tangents) = if with_jacobian {
-                let ev = system.force(psi, &p, &pd);
-                check_force(&ev, n)?;
-                (ev.f, Some((ev.df_dp, ev.df_dpdot)))
-            } else {
-                let f = system.force_value(psi, &p, &pd);
-                if f.len() != n {
-                    return Err(FetError::Dimension {
-                        what: "force",
-                        expected: n,
-                        found: f.len(),
-                    });
-                }
-                (f, None)
-            };
-            let mpd = m * &pd;
+    let forces = quadrature_forces(system, xi, nt, quad, with_jacobian);
+    let nq = quad.s.len();
+    for (k, (pd, ev)) in forces.iter().enumerate() {
+        let (e, q) = (k / nq, k % nq);
+        let (h, dh, w) = (&quad.h[q], &quad.dh[q], quad.w[q]);
+        if with_jacobian {
+            check_force(ev, n)?;
+        } else if ev.f.len() != n {
+            return Err(FetError::Dimension {
+                what: "force",
+                expected: n,
+                found: ev.f.len(),
+            });
+        }
+        let f = &ev.f;
+        let mpd = m * pd;
+        for j in 0..5 {
+            let gj = global_node(e, j, n_nodes);
+            let mut rows = r.rows_mut(gj * n, n);
+            rows.axpy(w * h[j], f, 1.0);
+            rows.axpy(w * dh[j], &mpd, 1.0);
+        }
+        if with_jacobian {
+            let (kp, kv) = (&ev.df_dp, &ev.df_dpdot);
             for j in 0..5 {
                 let gj = global_node(e, j, n_nodes);
-                let mut rows = r.rows_mut(gj * n, n);
-                rows.axpy(w * h[j], &f, 1.0);
-                rows.axpy(w * dh[j], &mpd, 1.0);
-            }
-            if let Some((kp, kv)) = &tangents {
-                for j in 0..5 {
-                    let gj = global_node(e, j, n_nodes);
-                    for k in 0..5 {
-                        let gk = global_node(e, k, n_nodes);
-                        let (a, b, c) = (w * h[j] * h[k], w * h[j] * dh[k], w * dh[j] * dh[k]);
-                        // blk += K_p a + K_v b + M c, entry by entry (no temporaries).
-                        let mut blk = jac.view_mut((gj * n, gk * n), (n, n));
-                        for col in 0..n {
-                            for row in 0..n {
-                                blk[(row, col)] +=
-                                    kp[(row, col)] * a + kv[(row, col)] * b + m[(row, col)] * c;
-                            }
+                for k in 0..5 {
+                    let gk = global_node(e, k, n_nodes);
+                    let (a, b, c) = (w * h[j] * h[k], w * h[j] * dh[k], w * dh[j] * dh[k]);
+                    // blk += K_p a + K_v b + M c, entry by entry (no temporaries).
+                    let mut blk = jac.view_mut((gj * n, gk * n), (n, n));
+                    for col in 0..n {
+                        for row in 0..n {
+                            blk[(row, col)] +=
+                                kp[(row, col)] * a + kv[(row, col)] * b + m[(row, col)] * c;
                         }
                     }
                 }
