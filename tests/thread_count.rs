@@ -2,10 +2,12 @@
 //! evaluates its quadrature-point forces, and the hub loads their azimuth samples, on rayon's
 //! pool (`RAYON_NUM_THREADS`); each value is computed by the same operations whichever thread
 //! does it and the sums are taken in a fixed order afterwards, so the coupled trim must follow
-//! the same path to the same bits. Reference: the same analysis in a one-thread pool;
-//! required agreement: exact.
+//! the same path to the same bits. The same holds for the Floquet sensitivities, whose stage
+//! matrices and their design derivatives are evaluated in parallel chunks. Reference: the same
+//! analysis in a one-thread pool; required agreement: exact.
 
 use rotoropt::analysis::{modal_model_with_parts, trimmed_response};
+use rotoropt::sensitivity::analysis_sensitivities;
 use rotoropt::spec::analysis::case_from_job;
 
 mod numeric;
@@ -38,4 +40,32 @@ fn trimmed_response_does_not_depend_on_the_thread_count() {
         );
         assert_eq!(other.objective, one.objective, "{threads} threads");
     }
+}
+
+#[test]
+fn floquet_sensitivities_do_not_depend_on_the_thread_count() {
+    let job = numeric::analysis_job(include_str!("../examples/optimization_uncoupled.json"));
+    let (spec, case, nd) = case_from_job(&job).unwrap();
+    let derivs = spec
+        .blade
+        .stiffness_derivatives(&nd, case.blade.n_elements())
+        .unwrap();
+    let (model, modes, parts) = modal_model_with_parts(&case.blade, &case.settings).unwrap();
+    let trimmed = trimmed_response(&case, &model).unwrap();
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            analysis_sensitivities(&case, &model, &modes, &parts, &trimmed, &derivs, true)
+                .unwrap()
+                .stability
+                .unwrap()
+                .sensitivities
+        })
+    };
+    let one = run(1);
+    assert!(!one.is_empty());
+    assert_eq!(run(2), one);
 }

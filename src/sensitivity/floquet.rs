@@ -18,15 +18,16 @@
 use super::modal::ModalTangent;
 use super::response::TrimmedTangent;
 use crate::analysis::{
-    flight_condition, linear_matrix, stability_index, stability_mass_inverse, AnalysisError, Case,
-    TrimmedResponse,
+    flight_condition, linear_matrix_from_tangents, stability_index, stability_mass_inverse,
+    AnalysisError, Case, TrimmedResponse,
 };
 use crate::response::fet::FetSolution;
+use crate::response::rotor::ForceTangent;
 use crate::response::rotor::{FlightCondition, ModalModel, RotorSystem};
 use crate::scalar::lift_vector;
 use crate::stability::{
     floquet_eigen, identify_modes, mode_sensitivities, monodromy_with_sensitivities, FloquetMode,
-    FnSystemSensitivity, ModalCoordinate, ModeSensitivity,
+    ModalCoordinate, ModeSensitivity, PeriodicSystem, PeriodicSystemSensitivity,
 };
 use nalgebra::DMatrix;
 use num_dual::Dual64;
@@ -84,30 +85,15 @@ pub fn stability_sensitivities(
         .map(|t| response.with_nodes(&t.xi))
         .collect();
 
-    let n = index.len();
-    let n_params = modal.len();
-    let mut lin = FnSystemSensitivity::new(
-        2 * n,
-        n_params,
-        |psi: f64, a: &mut DMatrix<f64>, da: &mut [DMatrix<f64>]| {
-            let (p, pd) = response.state(psi);
-            if n_params == 0 {
-                a.copy_from(&linear_matrix(&system, &index, &mass_inv, psi, &p, &pd));
-                return;
-            }
-            for k in 0..n_params {
-                let (dp, dpd) = tangents[k].state(psi);
-                let pk = lift_vector::<Dual64>(&p, Some(&dp));
-                let pdk = lift_vector::<Dual64>(&pd, Some(&dpd));
-                let ak = linear_matrix(&systems[k], &index, &inverses[k], psi, &pk, &pdk);
-                if k == 0 {
-                    // The real part of a dual evaluation is A itself (same arithmetic).
-                    a.copy_from(&ak.map(|v| v.re));
-                }
-                da[k].copy_from(&ak.map(|v| v.eps));
-            }
-        },
-    );
+    let mut lin = RotorSensitivity {
+        system: &system,
+        index: &index,
+        mass_inv: &mass_inv,
+        response,
+        systems: &systems,
+        inverses: &inverses,
+        tangents: &tangents,
+    };
     let mono = monodromy_with_sensitivities(&mut lin, &case.settings.floquet)?;
     let eig = floquet_eigen(&mono.phi)?;
     let coords: Vec<ModalCoordinate> = index
@@ -120,4 +106,108 @@ pub fn stability_sensitivities(
         modes,
         sensitivities,
     })
+}
+
+/// The linearized rotor with its design derivatives: A(ψ) and, for each design direction k,
+/// ∂A/∂D_k from one evaluation of A in [`Dual64`] along the direction (its real part is A).
+struct RotorSensitivity<'a, 'm> {
+    system: &'a RotorSystem<'m>,
+    index: &'a [usize],
+    mass_inv: &'a DMatrix<f64>,
+    response: &'a FetSolution,
+    systems: &'a [RotorSystem<'m, Dual64>],
+    inverses: &'a [DMatrix<Dual64>],
+    tangents: &'a [FetSolution],
+}
+
+/// The reusable buffers of one thread's evaluations.
+struct Buffers {
+    f64_tangent: ForceTangent<f64>,
+    dual_tangents: Vec<ForceTangent<Dual64>>,
+    a_dual: DMatrix<Dual64>,
+}
+
+impl RotorSensitivity<'_, '_> {
+    fn buffers(&self) -> Buffers {
+        let dim = 2 * self.index.len();
+        Buffers {
+            f64_tangent: ForceTangent::new(self.system),
+            dual_tangents: self.systems.iter().map(ForceTangent::new).collect(),
+            a_dual: DMatrix::zeros(dim, dim),
+        }
+    }
+
+    /// A(ψ) and ∂A/∂D_k at ψ: the tangent-only force path of the stability analysis
+    /// ([`RotorSystem::force_tangent_into`], bitwise the tangents of `force_generic`) in
+    /// [`Dual64`] per direction, with the state lifted along that direction's dξ/dD.
+    fn evaluate(&self, buf: &mut Buffers, psi: f64, a: &mut DMatrix<f64>, da: &mut [DMatrix<f64>]) {
+        let (p, pd) = self.response.state(psi);
+        if self.systems.is_empty() {
+            let t = &mut buf.f64_tangent;
+            self.system.force_tangent_into(psi, &p, &pd, t);
+            linear_matrix_from_tangents(self.index, self.mass_inv, t.df_dp(), t.df_dpdot(), a);
+            return;
+        }
+        for (k, (sys_k, t)) in self.systems.iter().zip(&mut buf.dual_tangents).enumerate() {
+            let (dp, dpd) = self.tangents[k].state(psi);
+            let pk = lift_vector::<Dual64>(&p, Some(&dp));
+            let pdk = lift_vector::<Dual64>(&pd, Some(&dpd));
+            sys_k.force_tangent_into(psi, &pk, &pdk, t);
+            let ak = &mut buf.a_dual;
+            linear_matrix_from_tangents(self.index, &self.inverses[k], t.df_dp(), t.df_dpdot(), ak);
+            if k == 0 {
+                // The real part of a dual evaluation is A itself (same arithmetic).
+                for (dst, v) in a.iter_mut().zip(ak.iter()) {
+                    *dst = v.re;
+                }
+            }
+            for (dst, v) in da[k].iter_mut().zip(ak.iter()) {
+                *dst = v.eps;
+            }
+        }
+    }
+}
+
+impl PeriodicSystem for RotorSensitivity<'_, '_> {
+    fn dim(&self) -> usize {
+        2 * self.index.len()
+    }
+    fn fill(&mut self, psi: f64, a: &mut DMatrix<f64>) {
+        let mut buf = self.buffers();
+        let mut da = vec![DMatrix::zeros(a.nrows(), a.ncols()); self.systems.len()];
+        self.evaluate(&mut buf, psi, a, &mut da);
+    }
+}
+
+impl PeriodicSystemSensitivity for RotorSensitivity<'_, '_> {
+    fn n_params(&self) -> usize {
+        self.systems.len()
+    }
+    fn fill_with_derivatives(&mut self, psi: f64, a: &mut DMatrix<f64>, da: &mut [DMatrix<f64>]) {
+        let mut buf = self.buffers();
+        self.evaluate(&mut buf, psi, a, da);
+    }
+    /// In contiguous chunks on rayon's pool, one set of buffers per chunk, as
+    /// [`crate::analysis::LinearizedRotor`]'s `fill_all`: every matrix is the one
+    /// `fill_with_derivatives` gives.
+    fn fill_all_with_derivatives(
+        &mut self,
+        psis: &[f64],
+        a: &mut [DMatrix<f64>],
+        da: &mut [Vec<DMatrix<f64>>],
+    ) {
+        use rayon::prelude::*;
+        let threads = rayon::current_num_threads().max(1);
+        let chunk = psis.len().div_ceil(threads).max(1);
+        let this = &*self;
+        a.par_chunks_mut(chunk)
+            .zip(da.par_chunks_mut(chunk))
+            .zip(psis.par_chunks(chunk))
+            .for_each(|((a, da), psis)| {
+                let mut buf = this.buffers();
+                for ((aj, daj), &psi) in a.iter_mut().zip(da.iter_mut()).zip(psis) {
+                    this.evaluate(&mut buf, psi, aj, daj);
+                }
+            });
+    }
 }

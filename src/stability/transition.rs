@@ -41,6 +41,26 @@ pub trait PeriodicSystem {
     }
 }
 
+/// A periodic system that also provides ∂A/∂D_k for n_params design parameters.
+pub trait PeriodicSystemSensitivity: PeriodicSystem {
+    /// Number of design parameters D_k.
+    fn n_params(&self) -> usize;
+    /// Write A(ψ) into `a` and ∂A/∂D_k (ψ) into `da[k]` (all preallocated, dim × dim).
+    fn fill_with_derivatives(&mut self, psi: f64, a: &mut DMatrix<f64>, da: &mut [DMatrix<f64>]);
+    /// [`Self::fill_with_derivatives`] at every azimuth of `psis`, into `a[j]` and `da[j]`; as
+    /// [`PeriodicSystem::fill_all`], the default evaluates them in order.
+    fn fill_all_with_derivatives(
+        &mut self,
+        psis: &[f64],
+        a: &mut [DMatrix<f64>],
+        da: &mut [Vec<DMatrix<f64>>],
+    ) {
+        for ((&psi, aj), daj) in psis.iter().zip(a.iter_mut()).zip(da.iter_mut()) {
+            self.fill_with_derivatives(psi, aj, daj);
+        }
+    }
+}
+
 /// The RK4 stage azimuths of [`integrate`], in its evaluation order: 0, then ψ_i + h/2 and
 /// ψ_i + h for every step i (ψ_i = i·h), computed with the same expressions so that the values
 /// are the same to the bit.
@@ -62,62 +82,97 @@ fn stage_azimuth(k: usize, h: f64) -> f64 {
 /// paper's 14 states) for any step count.
 const TABLE_BATCH: usize = 256;
 
-/// The stage matrices of [`integrate`] evaluated ahead in batches by
-/// [`PeriodicSystem::fill_all`], then handed out in evaluation order.
-struct Tabulated<'s, S: ?Sized> {
-    system: &'s mut S,
+/// The stage matrices of [`integrate`] (and their parameter derivatives, `np` of them)
+/// evaluated ahead in batches by [`PeriodicSystem::fill_all`] or
+/// [`PeriodicSystemSensitivity::fill_all_with_derivatives`], then handed out in evaluation order.
+struct Tabulated {
     h: f64,
     total: usize,
     start: usize,
     next: usize,
     psis: Vec<f64>,
     table: Vec<DMatrix<f64>>,
+    d_table: Vec<Vec<DMatrix<f64>>>,
 }
 
-impl<'s, S: PeriodicSystem + ?Sized> Tabulated<'s, S> {
-    fn new(system: &'s mut S, n: usize, steps: usize) -> Self {
+impl Tabulated {
+    fn new(n: usize, np: usize, steps: usize) -> Self {
         let h = PERIOD / steps as f64;
         let total = 2 * steps + 1;
         let batch = TABLE_BATCH.min(total);
         Self {
-            system,
             h,
             total,
             start: 0,
             next: 0,
             psis: Vec::with_capacity(batch),
             table: vec![DMatrix::zeros(n, n); batch],
+            d_table: if np == 0 {
+                Vec::new()
+            } else {
+                vec![vec![DMatrix::zeros(n, n); np]; batch]
+            },
         }
     }
 
-    /// The next stage matrix into `a` (its azimuth is `stage_azimuth(next)`).
-    fn next_into(&mut self, a: &mut DMatrix<f64>) {
+    /// The azimuths of the next batch when the current one is used up: (first index, count).
+    fn refill(&mut self) -> Option<usize> {
         let k = self.next;
-        if k >= self.start + self.psis.len() {
-            let len = self.table.len().min(self.total.saturating_sub(k)).max(1);
-            self.start = k;
-            self.psis.clear();
-            self.psis
-                .extend((k..k + len).map(|j| stage_azimuth(j, self.h)));
-            self.system.fill_all(&self.psis, &mut self.table[..len]);
+        if k < self.start + self.psis.len() {
+            return None;
         }
-        let t = &self.table[k - self.start];
-        if a.shape() == t.shape() {
-            a.copy_from(t);
-        } else {
-            // A system that resized its matrix: hand the wrong shape on for `eval` to report.
-            *a = t.clone();
+        let len = self.table.len().min(self.total.saturating_sub(k)).max(1);
+        self.start = k;
+        self.psis.clear();
+        self.psis
+            .extend((k..k + len).map(|j| stage_azimuth(j, self.h)));
+        Some(len)
+    }
+
+    /// The next stage matrix into `a` and its derivatives into `da` (its azimuth is
+    /// `stage_azimuth(next)`).
+    fn hand_out(&mut self, a: &mut DMatrix<f64>, da: &mut [DMatrix<f64>]) {
+        let j = self.next - self.start;
+        copy_or_replace(a, &self.table[j]);
+        if let Some(d) = self.d_table.get(j) {
+            for (dst, src) in da.iter_mut().zip(d) {
+                copy_or_replace(dst, src);
+            }
         }
         self.next += 1;
     }
+
+    fn next_value<S: PeriodicSystem + ?Sized>(&mut self, system: &mut S, a: &mut DMatrix<f64>) {
+        if let Some(len) = self.refill() {
+            system.fill_all(&self.psis, &mut self.table[..len]);
+        }
+        self.hand_out(a, &mut []);
+    }
+
+    fn next_with_derivatives<S: PeriodicSystemSensitivity + ?Sized>(
+        &mut self,
+        system: &mut S,
+        a: &mut DMatrix<f64>,
+        da: &mut [DMatrix<f64>],
+    ) {
+        if let Some(len) = self.refill() {
+            system.fill_all_with_derivatives(
+                &self.psis,
+                &mut self.table[..len],
+                &mut self.d_table[..len],
+            );
+        }
+        self.hand_out(a, da);
+    }
 }
 
-/// A periodic system that also provides ∂A/∂D_k for n_params design parameters.
-pub trait PeriodicSystemSensitivity: PeriodicSystem {
-    /// Number of design parameters D_k.
-    fn n_params(&self) -> usize;
-    /// Write A(ψ) into `a` and ∂A/∂D_k (ψ) into `da[k]` (all preallocated, dim × dim).
-    fn fill_with_derivatives(&mut self, psi: f64, a: &mut DMatrix<f64>, da: &mut [DMatrix<f64>]);
+/// dst ← src; a system that resized its matrix hands the wrong shape on for `eval` to report.
+fn copy_or_replace(dst: &mut DMatrix<f64>, src: &DMatrix<f64>) {
+    if dst.shape() == src.shape() {
+        dst.copy_from(src);
+    } else {
+        *dst = src.clone();
+    }
 }
 
 /// A [`PeriodicSystem`] from a closure `f(ψ, &mut A)`.
@@ -234,8 +289,8 @@ pub fn monodromy<S: PeriodicSystem + ?Sized>(
     let n = system.dim();
     // The stage matrices come from `fill_all` in batches (possibly in parallel), in the order
     // `integrate` asks for them.
-    let mut table = Tabulated::new(system, n, settings.steps_per_period.max(1));
-    let (phi, _, h) = integrate(n, 0, settings, |_, a, _| table.next_into(a))?;
+    let mut table = Tabulated::new(n, 0, settings.steps_per_period.max(1));
+    let (phi, _, h) = integrate(n, 0, settings, |_, a, _| table.next_value(system, a))?;
     Ok(Monodromy {
         phi,
         steps: settings.steps_per_period,
@@ -250,8 +305,9 @@ pub fn monodromy_with_sensitivities<S: PeriodicSystemSensitivity + ?Sized>(
 ) -> Result<MonodromySensitivity, StabilityError> {
     let n = system.dim();
     let np = system.n_params();
-    let (phi, dphi, h) = integrate(n, np, settings, |psi, a, da| {
-        system.fill_with_derivatives(psi, a, da)
+    let mut table = Tabulated::new(n, np, settings.steps_per_period.max(1));
+    let (phi, dphi, h) = integrate(n, np, settings, |_, a, da| {
+        table.next_with_derivatives(system, a, da)
     })?;
     Ok(MonodromySensitivity {
         phi,
