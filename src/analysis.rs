@@ -398,26 +398,33 @@ pub fn hub_loads_of(
     system: &RotorSystem<'_>,
     response: &FetSolution,
 ) -> Result<(Vec<RootLoads>, HubHarmonics), AnalysisError> {
-    use rayon::prelude::*;
-    let n = case.settings.azimuth_samples;
+    hub_loads_sampled(case, system, response, case.settings.azimuth_samples)
+}
+
+/// [`hub_loads_of`] from `n` azimuth samples instead of the settings' count.
+fn hub_loads_sampled(
+    case: &Case,
+    system: &RotorSystem<'_>,
+    response: &FetSolution,
+    n: usize,
+) -> Result<(Vec<RootLoads>, HubHarmonics), AnalysisError> {
     // p̈ = M̄⁻¹F (§5.3) with M̄ factored once; the strip loads of F are reused by the summation.
-    // The azimuth samples are independent: evaluated on rayon's pool, collected in order.
+    // The azimuth samples are independent: evaluated in parallel, collected in order.
     let mass = system.mass_matrix().clone().lu();
-    let loads = (0..n)
-        .into_par_iter()
-        .map(|j| {
-            let psi = 2.0 * std::f64::consts::PI * j as f64 / n as f64;
-            let (p, pd) = response.state(psi);
-            let (f, aero) = system.force_value_with_aero(psi, &p, &pd);
-            let pdd = mass
-                .solve(&f)
-                .filter(|a| a.iter().all(|v| v.is_finite()))
-                .ok_or(FetError::NonFinite { iteration: 0 })?;
-            let (force, moment) =
-                root_loads_with_aero(system, psi, &pdd, &aero, case.blade.root_offset());
-            Ok(RootLoads { force, moment })
-        })
-        .collect::<Result<Vec<_>, FetError>>()?;
+    let loads = crate::parallel::map(n, |j| {
+        let psi = 2.0 * std::f64::consts::PI * j as f64 / n as f64;
+        let (p, pd) = response.state(psi);
+        let (f, aero) = system.force_value_with_aero(psi, &p, &pd);
+        let pdd = mass
+            .solve(&f)
+            .filter(|a| a.iter().all(|v| v.is_finite()))
+            .ok_or(FetError::NonFinite { iteration: 0 })?;
+        let (force, moment) =
+            root_loads_with_aero(system, psi, &pdd, &aero, case.blade.root_offset());
+        Ok(RootLoads { force, moment })
+    })
+    .into_iter()
+    .collect::<Result<Vec<_>, FetError>>()?;
     let hub = hub_harmonics(&loads, case.n_blades)?;
     Ok((loads, hub))
 }
@@ -541,6 +548,25 @@ impl CoupledProblem for CoupledRotor<'_> {
             hub,
         });
         Ok(r)
+    }
+    /// The steady hub loads from a quarter of the azimuth samples (16 of the default 64, kept a
+    /// multiple of N_b above 2(N_b + 1)): the mean of the root loads is resolved long before
+    /// their N_b/rev harmonic, and S only steers the sweeps.
+    fn trim_residual_for_jacobian(
+        &self,
+        x: &[f64],
+        xi: &DVector<f64>,
+    ) -> Result<Vec<f64>, AnalysisError> {
+        let nb = self.case.n_blades;
+        let full = self.case.settings.azimuth_samples;
+        let mut coarse = (full / 4 / nb).max(1) * nb;
+        while coarse <= 2 * (nb + 1) {
+            coarse += nb;
+        }
+        let (_, hub) = self.at(x, |system| {
+            hub_loads_sampled(self.case, system, &self.template(xi)?, coarse.min(full))
+        })?;
+        Ok(trim_residual_of(self.case, x, &hub.steady.to_array()))
     }
     fn singular(&self, iteration: usize) -> AnalysisError {
         AnalysisError::Response(FetError::SingularJacobian { iteration })
@@ -945,38 +971,31 @@ impl crate::stability::PeriodicSystem for LinearizedRotor<'_> {
     /// [`linear_matrix`] without its allocations: the tangents from
     /// [`RotorSystem::force_tangent_into`] (bitwise those of `force_generic`) and the same
     /// assembly, into `a`.
-    /// The stage matrices in contiguous chunks, one per thread of rayon's pool
-    /// (`RAYON_NUM_THREADS`; the linear algebra inside stays sequential), each chunk with its own
-    /// buffers: every A(ψ_k) is the one [`Self::fill`] gives, whichever thread computed it.
+    /// The stage matrices in contiguous chunks, one per thread ([`crate::parallel`]; the linear
+    /// algebra inside stays sequential), each chunk with its own buffers: every A(ψ_k) is the
+    /// one [`Self::fill`] gives, whichever thread computed it.
     fn fill_all(&mut self, psis: &[f64], out: &mut [DMatrix<f64>]) {
-        use rayon::prelude::*;
-        let threads = rayon::current_num_threads().max(1);
-        if threads == 1 || psis.len() < 2 {
-            for (&psi, a) in psis.iter().zip(out.iter_mut()) {
-                self.fill(psi, a);
-            }
-            return;
-        }
-        let chunk = psis.len().div_ceil(threads);
         let (system, response, index, mass_inv) =
             (&self.system, self.response, &self.index, &self.mass_inv);
-        out.par_chunks_mut(chunk)
-            .zip(psis.par_chunks(chunk))
-            .for_each(|(outs, azimuths)| {
-                let mut tangent = ForceTangent::new(system);
-                let (mut p, mut pd) = (DVector::zeros(0), DVector::zeros(0));
-                for (a, &psi) in outs.iter_mut().zip(azimuths) {
-                    response.state_into(psi, &mut p, &mut pd);
-                    system.force_tangent_into(psi, &p, &pd, &mut tangent);
-                    linear_matrix_from_tangents(
-                        index,
-                        mass_inv,
-                        tangent.df_dp(),
-                        tangent.df_dpdot(),
-                        a,
-                    );
-                }
-            });
+        crate::parallel::for_each_chunk(
+            psis,
+            out,
+            || {
+                let p = DVector::zeros(0);
+                (ForceTangent::new(system), p.clone(), p)
+            },
+            |(tangent, p, pd), &psi, a| {
+                response.state_into(psi, p, pd);
+                system.force_tangent_into(psi, p, pd, tangent);
+                linear_matrix_from_tangents(
+                    index,
+                    mass_inv,
+                    tangent.df_dp(),
+                    tangent.df_dpdot(),
+                    a,
+                );
+            },
+        );
     }
     fn fill(&mut self, psi: f64, a: &mut DMatrix<f64>) {
         self.response.state_into(psi, &mut self.p, &mut self.pd);

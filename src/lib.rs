@@ -26,6 +26,7 @@ pub mod linalg;
 pub mod loads;
 pub mod optimization;
 pub mod optimize;
+pub mod parallel;
 pub mod response;
 pub mod scalar;
 pub mod section;

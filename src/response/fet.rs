@@ -278,9 +278,9 @@ fn check_force(ev: &ForceEval, n: usize) -> Result<(), FetError> {
 
 /// Assemble the weak-form residual R and Jacobian J at ξ.
 /// The force (and its tangents when asked) at every quadrature point of every element, in
-/// element-major order, evaluated on rayon's pool: the points are independent, and each value
-/// is the one a sequential loop would give, so the residual below does not depend on the
-/// thread count.
+/// element-major order, evaluated in parallel ([`crate::parallel`]): the points are
+/// independent, and each value is the one a sequential loop would give, so the residual below
+/// does not depend on the thread count.
 #[allow(clippy::type_complexity)]
 fn quadrature_forces<S: PeriodicSystem + ?Sized>(
     system: &S,
@@ -289,29 +289,25 @@ fn quadrature_forces<S: PeriodicSystem + ?Sized>(
     quad: &ElementQuadrature,
     with_jacobian: bool,
 ) -> Vec<(DVector<f64>, ForceEval)> {
-    use rayon::prelude::*;
     let n = system.dim();
     let n_nodes = 4 * nt;
     let nq = quad.s.len();
-    (0..nt * nq)
-        .into_par_iter()
-        .map(|k| {
-            let (e, q) = (k / nq, k % nq);
-            let psi = e as f64 * quad.dpsi + quad.s[q] * quad.dpsi;
-            let (p, pd) = interpolate(xi, e, &quad.h[q], &quad.dh[q], n, n_nodes);
-            // Forces with tangents only when the Jacobian is wanted.
-            let ev = if with_jacobian {
-                system.force(psi, &p, &pd)
-            } else {
-                ForceEval {
-                    f: system.force_value(psi, &p, &pd),
-                    df_dp: DMatrix::zeros(0, 0),
-                    df_dpdot: DMatrix::zeros(0, 0),
-                }
-            };
-            (pd, ev)
-        })
-        .collect()
+    crate::parallel::map(nt * nq, |k| {
+        let (e, q) = (k / nq, k % nq);
+        let psi = e as f64 * quad.dpsi + quad.s[q] * quad.dpsi;
+        let (p, pd) = interpolate(xi, e, &quad.h[q], &quad.dh[q], n, n_nodes);
+        // Forces with tangents only when the Jacobian is wanted.
+        let ev = if with_jacobian {
+            system.force(psi, &p, &pd)
+        } else {
+            ForceEval {
+                f: system.force_value(psi, &p, &pd),
+                df_dp: DMatrix::zeros(0, 0),
+                df_dpdot: DMatrix::zeros(0, 0),
+            }
+        };
+        (pd, ev)
+    })
 }
 
 fn assemble<S: PeriodicSystem + ?Sized>(

@@ -196,18 +196,14 @@ impl PeriodicSystemSensitivity for RotorSensitivity<'_, '_> {
         a: &mut [DMatrix<f64>],
         da: &mut [Vec<DMatrix<f64>>],
     ) {
-        use rayon::prelude::*;
-        let threads = rayon::current_num_threads().max(1);
-        let chunk = psis.len().div_ceil(threads).max(1);
         let this = &*self;
-        a.par_chunks_mut(chunk)
-            .zip(da.par_chunks_mut(chunk))
-            .zip(psis.par_chunks(chunk))
-            .for_each(|((a, da), psis)| {
-                let mut buf = this.buffers();
-                for ((aj, daj), &psi) in a.iter_mut().zip(da.iter_mut()).zip(psis) {
-                    this.evaluate(&mut buf, psi, aj, daj);
-                }
-            });
+        let mut pairs: Vec<(&mut DMatrix<f64>, &mut Vec<DMatrix<f64>>)> =
+            a.iter_mut().zip(da.iter_mut()).collect();
+        crate::parallel::for_each_chunk(
+            psis,
+            &mut pairs,
+            || this.buffers(),
+            |buf, &psi, (aj, daj)| this.evaluate(buf, psi, aj, daj),
+        );
     }
 }

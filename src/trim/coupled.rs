@@ -48,6 +48,16 @@ pub trait CoupledProblem {
     }
     /// r(ξ, x): the equilibrium and inflow residuals.
     fn trim_residual(&self, x: &[f64], xi: &DVector<f64>) -> Result<Vec<f64>, Self::Error>;
+    /// r(ξ, x) as the forward differences of S take it: a problem may evaluate it on a coarser
+    /// quadrature than [`Self::trim_residual`] (S only steers the sweeps; every residual they
+    /// step on and the convergence test use `trim_residual`). The default is `trim_residual`.
+    fn trim_residual_for_jacobian(
+        &self,
+        x: &[f64],
+        xi: &DVector<f64>,
+    ) -> Result<Vec<f64>, Self::Error> {
+        self.trim_residual(x, xi)
+    }
     /// The error for a singular FET Jacobian at a sweep.
     fn singular(&self, iteration: usize) -> Self::Error;
 }
@@ -91,12 +101,12 @@ fn finite_or<E>(r: Vec<f64>, n: usize, iteration: usize) -> Result<Vec<f64>, Tri
     Ok(r)
 }
 
-/// (B, S, r): the response tangent, the total trim Jacobian and the trim residual at the state
-/// they were taken at.
-type Tangents = (DMatrix<f64>, DMatrix<f64>, Vec<f64>);
+/// (B, S): the response tangent and the total trim Jacobian.
+type Tangents = (DMatrix<f64>, DMatrix<f64>);
 
 /// B = −J⁻¹ ∂R/∂x (∂R/∂x from the problem when it has it, else forward differences) and
-/// S = ∂r/∂x + ∂r/∂ξ B by forward differences along (B_k, e_k), at (ξ, x).
+/// S = ∂r/∂x + ∂r/∂ξ B by forward differences of [`CoupledProblem::trim_residual_for_jacobian`]
+/// along (B_k, e_k), at (ξ, x).
 fn tangents<P: CoupledProblem>(
     p: &P,
     factor: &FetFactor,
@@ -116,7 +126,8 @@ fn tangents<P: CoupledProblem>(
         None => p.fet_residual(x, xi).map_err(TrimError::Analysis)?,
     };
     let t0 = finite_or(
-        p.trim_residual(x, xi).map_err(TrimError::Analysis)?,
+        p.trim_residual_for_jacobian(x, xi)
+            .map_err(TrimError::Analysis)?,
         n,
         iteration,
     )?;
@@ -135,7 +146,8 @@ fn tangents<P: CoupledProblem>(
             .ok_or_else(|| TrimError::Analysis(p.singular(iteration)))?;
         let xi_k = xi + &bk * h;
         let tk = finite_or(
-            p.trim_residual(&xk, &xi_k).map_err(TrimError::Analysis)?,
+            p.trim_residual_for_jacobian(&xk, &xi_k)
+                .map_err(TrimError::Analysis)?,
             n,
             iteration,
         )?;
@@ -145,7 +157,7 @@ fn tangents<P: CoupledProblem>(
         }
         b.set_column(k, &bk);
     }
-    Ok((b, s, t0))
+    Ok((b, s))
 }
 
 /// One chord step of the response at fixed x: ξ ← ξ − J⁻¹R(ξ, x); returns ‖Δξ‖∞.
@@ -207,8 +219,7 @@ pub fn solve<P: CoupledProblem>(
         Some(t) => t,
         None => {
             rebuilds += 1;
-            let (b, s, _) = tangents(p, &factor, &x, &xi, h, 0, &mut evaluations)?;
-            (b, s)
+            tangents(p, &factor, &x, &xi, h, 0, &mut evaluations)?
         }
     };
     let mut last_fet = f64::INFINITY;
@@ -289,7 +300,13 @@ pub fn solve<P: CoupledProblem>(
         if settings.full_newton || diverging || (iteration >= 2 && slow_sweeps >= 2) {
             factor = newton_step(p, &x, &mut xi, iteration)?;
             // The tangents' base point is this state: its trim residual is the one to step on.
-            (b, s, r) = tangents(p, &factor, &x, &xi, h, iteration, &mut evaluations)?;
+            (b, s) = tangents(p, &factor, &x, &xi, h, iteration, &mut evaluations)?;
+            r = finite_or(
+                p.trim_residual(&x, &xi).map_err(TrimError::Analysis)?,
+                n,
+                iteration,
+            )?;
+            evaluations += 1;
             rebuilds += 1;
             slow_sweeps = 0;
             previous = None;

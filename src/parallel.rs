@@ -1,0 +1,54 @@
+//! Data parallelism for the independent evaluations inside one analysis: the FET residual's
+//! quadrature-point forces, the hub loads' azimuth samples, the Floquet stage matrices and their
+//! design derivatives.
+//!
+//! They run on rayon's process-wide pool (`RAYON_NUM_THREADS` threads, default one per core),
+//! shared by all workers of a service. Every item is computed by the same operations whichever
+//! thread computes it, and the callers sum the results in a fixed order afterwards, so results
+//! do not depend on the thread count (tests/thread_count.rs). With a one-thread pool the items
+//! run in the calling thread: handing them to the pool's single thread would only add the
+//! hand-off (measured: +35 % on the FET residual).
+
+use rayon::prelude::*;
+
+/// The number of threads the evaluations are spread over (the current rayon pool's).
+pub fn threads() -> usize {
+    rayon::current_num_threads().max(1)
+}
+
+/// `[f(0), …, f(n − 1)]`, in order.
+pub fn map<T: Send, F: Fn(usize) -> T + Sync + Send>(n: usize, f: F) -> Vec<T> {
+    if threads() == 1 || n < 2 {
+        (0..n).map(f).collect()
+    } else {
+        (0..n).into_par_iter().map(f).collect()
+    }
+}
+
+/// `f(state, &items[j], &mut out[j])` for every j, over contiguous chunks (one per thread), each
+/// chunk with its own `state` from `init` (reusable buffers).
+pub fn for_each_chunk<I, O, S, Init, F>(items: &[I], out: &mut [O], init: Init, f: F)
+where
+    I: Sync,
+    O: Send,
+    Init: Fn() -> S + Sync + Send,
+    F: Fn(&mut S, &I, &mut O) + Sync + Send,
+{
+    let threads = threads();
+    if threads == 1 || items.len() < 2 {
+        let mut state = init();
+        for (i, o) in items.iter().zip(out.iter_mut()) {
+            f(&mut state, i, o);
+        }
+        return;
+    }
+    let chunk = items.len().div_ceil(threads);
+    out.par_chunks_mut(chunk)
+        .zip(items.par_chunks(chunk))
+        .for_each(|(outs, items)| {
+            let mut state = init();
+            for (i, o) in items.iter().zip(outs.iter_mut()) {
+                f(&mut state, i, o);
+            }
+        });
+}
