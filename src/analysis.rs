@@ -968,9 +968,6 @@ impl crate::stability::PeriodicSystem for LinearizedRotor<'_> {
     fn dim(&self) -> usize {
         2 * self.index.len()
     }
-    /// [`linear_matrix`] without its allocations: the tangents from
-    /// [`RotorSystem::force_tangent_into`] (bitwise those of `force_generic`) and the same
-    /// assembly, into `a`.
     /// The stage matrices in contiguous chunks, one per thread ([`crate::parallel`]; the linear
     /// algebra inside stays sequential), each chunk with its own buffers: every A(ψ_k) is the
     /// one [`Self::fill`] gives, whichever thread computed it.
@@ -997,6 +994,9 @@ impl crate::stability::PeriodicSystem for LinearizedRotor<'_> {
             },
         );
     }
+    /// [`linear_matrix`] without its allocations: the tangents from
+    /// [`RotorSystem::force_tangent_into`] (bitwise those of `force_generic`) and the same
+    /// assembly, into `a`.
     fn fill(&mut self, psi: f64, a: &mut DMatrix<f64>) {
         self.response.state_into(psi, &mut self.p, &mut self.pd);
         self.system

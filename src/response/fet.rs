@@ -276,7 +276,6 @@ fn check_force(ev: &ForceEval, n: usize) -> Result<(), FetError> {
     Ok(())
 }
 
-/// Assemble the weak-form residual R and Jacobian J at ξ.
 /// The force (and its tangents when asked) at every quadrature point of every element, in
 /// element-major order, evaluated in parallel ([`crate::parallel`]): the points are
 /// independent, and each value is the one a sequential loop would give, so the residual below
@@ -310,6 +309,7 @@ fn quadrature_forces<S: PeriodicSystem + ?Sized>(
     })
 }
 
+/// Assemble the weak-form residual R and Jacobian J at ξ.
 fn assemble<S: PeriodicSystem + ?Sized>(
     system: &S,
     xi: &DVector<f64>,

@@ -8,9 +8,11 @@
 //! dA/dD = ∂A/∂D + (∂A/∂p*)·dp*/dD + (∂A/∂x)·dx/dD
 //! ```
 //!
-//! All three come from one evaluation of A in nested dual numbers: the outer [`Dual64`] carries
-//! the design direction (modal tangent, dx/dD and dξ/dD of [`super::response`]), the inner
-//! eleven-component dual of the force the state tangents ∂F/∂p, ∂F/∂ṗ. The sensitivity ODE
+//! All three come from one evaluation of A in [`Dual64`] per design direction (modal tangent,
+//! dx/dD and dξ/dD of [`super::response`]): the state tangents ∂F/∂p, ∂F/∂ṗ are the
+//! hand-chained ones of the tangent-only force path
+//! ([`crate::response::rotor::RotorSystem::force_tangent_into`]) evaluated in that scalar, and
+//! the stage matrices are evaluated in parallel batches ([`crate::parallel`]). The sensitivity ODE
 //! d/dψ S = A S + (dA/dD) Φ is integrated on the RK4 stages of the monodromy matrix
 //! ([`crate::stability::monodromy_with_sensitivities`]), and dσ follows from the left and right
 //! eigenvectors ([`crate::stability::mode_sensitivities`]).

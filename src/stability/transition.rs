@@ -115,7 +115,7 @@ impl Tabulated {
         }
     }
 
-    /// The azimuths of the next batch when the current one is used up: (first index, count).
+    /// Set up the azimuths of the next batch when the current one is used up; its length.
     fn refill(&mut self) -> Option<usize> {
         let k = self.next;
         if k < self.start + self.psis.len() {
