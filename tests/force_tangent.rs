@@ -449,3 +449,35 @@ fn section_tangent_nested_dual_matches_reference() {
     assert!(worst <= TOL, "nested section tangent: {worst:e}");
     eprintln!("section Dual64: worst relative difference {worst:e}");
 }
+
+/// `force_value` (the FET residual's path: reused field buffers, sinψ and cosψ once per
+/// azimuth) against the force of `force_value_with_aero` (the hub loads' path, which keeps every
+/// point's field values): the same operations on the same values, so F is identical to the bit,
+/// for both structural models, over the states of the tests above.
+#[test]
+fn force_value_equals_the_sampled_force() {
+    for structure in ["linear", "moderate_deflection"] {
+        let mut doc = job();
+        doc["settings"]["structure"] = json!(structure);
+        let (_, case, _) = case_from_job(&doc).unwrap();
+        let (model, _, _) = modal_model_with_parts(&case.blade, &case.settings).unwrap();
+        let n = model.labels.len();
+        let mut rng = Lcg(0x51f1_0e37);
+        let mut count = 0;
+        for mu in [0.3, 0.5] {
+            for opt in OPTIONS {
+                let c = configure(&case, mu, opt);
+                let flight = flight_condition(&c, &unknowns(mu));
+                let system = RotorSystem::new(&model, &flight);
+                for psi in azimuths(&model, mu) {
+                    let (p, pd) = random_state(&mut rng, n, 0.05);
+                    let f = system.force_value(psi, &p, &pd);
+                    let (f_sampled, _) = system.force_value_with_aero(psi, &p, &pd);
+                    assert_eq!(f, f_sampled, "{structure}, μ = {mu}, {opt:?}, ψ = {psi}");
+                    count += 1;
+                }
+            }
+        }
+        eprintln!("force_value ({structure}): {count} states, bitwise equal to the sampled force");
+    }
+}

@@ -351,7 +351,15 @@ pub fn up_rate_velocity_part<T: DualNum<Primitive = f64> + Copy>(
     kin: &SectionKinematics<T>,
     flight: &FlightState<T>,
 ) -> T {
-    let (s, c) = flight.psi.sin_cos();
+    up_rate_velocity_part_at(kin, flight, flight.psi.sin_cos())
+}
+
+/// [`up_rate_velocity_part`] with (sinψ, cosψ) given.
+fn up_rate_velocity_part_at<T: DualNum<Primitive = f64> + Copy>(
+    kin: &SectionKinematics<T>,
+    flight: &FlightState<T>,
+    (s, c): (T, T),
+) -> T {
     flight.dlambda_dpsi + flight.mu * (kin.w_dot_prime * c - kin.w_prime * s)
 }
 
@@ -363,9 +371,21 @@ pub fn noncirculatory_loads<T: DualNum<Primitive = f64> + Copy>(
     airfoil: &AirfoilSettings,
     consts: &AeroConstants,
 ) -> DFrameLoads<T> {
+    noncirculatory_loads_at(kin, flight, flight.psi.sin_cos(), vel, airfoil, consts)
+}
+
+/// [`noncirculatory_loads`] with (sinψ, cosψ) given.
+fn noncirculatory_loads_at<T: DualNum<Primitive = f64> + Copy>(
+    kin: &SectionKinematics<T>,
+    flight: &FlightState<T>,
+    sin_cos_psi: (T, T),
+    vel: &Velocities<T>,
+    airfoil: &AirfoilSettings,
+    consts: &AeroConstants,
+) -> DFrameLoads<T> {
     let cbar = consts.chord_over_radius;
     let (k_l, k_m) = noncirculatory_gains(airfoil, consts);
-    let up_dot = up_rate_velocity_part(kin, flight);
+    let up_dot = up_rate_velocity_part_at(kin, flight, sin_cos_psi);
     let ut_th = vel.ut * kin.theta_dot;
     let l_nc = (ut_th - up_dot + kin.theta_ddot_known * (0.25 * cbar)) * k_l;
     let m_nc = -(ut_th - up_dot * 0.5 + kin.theta_ddot_known * (3.0 / 16.0 * cbar)) * k_m;
@@ -407,10 +427,23 @@ pub fn section_loads<T: DualNum<Primitive = f64> + Copy>(
     airfoil: &AirfoilSettings,
     consts: &AeroConstants,
 ) -> SectionLoads<T> {
-    let vel = velocities(kin, flight);
+    section_loads_at(kin, flight, flight.psi.sin_cos(), airfoil, consts)
+}
+
+/// [`section_loads`] with `(sinψ, cosψ)` of `flight.psi` given (`flight.psi.sin_cos()`, the
+/// same values), so that a rotor force takes them once per azimuth instead of twice per point.
+pub fn section_loads_at<T: DualNum<Primitive = f64> + Copy>(
+    kin: &SectionKinematics<T>,
+    flight: &FlightState<T>,
+    sin_cos_psi: (T, T),
+    airfoil: &AirfoilSettings,
+    consts: &AeroConstants,
+) -> SectionLoads<T> {
+    let w_r = relative_wind(kin, flight, sin_cos_psi);
+    let vel = velocities_from(&w_r, &t_dr(kin.v_prime, kin.w_prime));
     let mut d = circulatory_loads(&vel, kin.theta, kin.theta_dot, airfoil, consts);
     if airfoil.noncirculatory {
-        let nc = noncirculatory_loads(kin, flight, &vel, airfoil, consts);
+        let nc = noncirculatory_loads_at(kin, flight, sin_cos_psi, &vel, airfoil, consts);
         d.fy += nc.fy;
         d.fz += nc.fz;
         d.m += nc.m;

@@ -31,7 +31,7 @@ use super::pitch::PitchInterpolant;
 use crate::aero::airfoil::AirfoilSettings;
 use crate::aero::inflow::InflowField;
 use crate::aero::strip::{
-    apparent_mass, section_loads, AeroConstants, FlightState, SectionKinematics,
+    apparent_mass, section_loads, section_loads_at, AeroConstants, FlightState, SectionKinematics,
 };
 use crate::aero::strip_tangent::{local, section_loads_tangent, section_loads_tangent_at};
 use crate::scalar::Scalar;
@@ -349,10 +349,39 @@ impl<'a, T: Scalar> RotorSystem<'a, T> {
         pdot: &DVector<T>,
         mut samples: Option<&mut Vec<PointSample<T>>>,
     ) -> DVector<T> {
-        let (tc, _, _) = self.flight.control_pitch(psi);
+        let control = self.flight.control_pitch(psi);
+        let (tc, _, _) = control;
         let tc_sc = tc.sin_cos();
         let mut f = -(self.model.stiffness.value(tc) * p) - &self.model.coriolis * pdot;
         let mut ws = self.moderate_workspace();
+        if samples.is_none() {
+            // F alone (the FET residual's case): the field values into two reused buffers
+            // (`field_values`, the sums of `mul_to`), and sinψ, cosψ once for every point; the
+            // same operations on the same values as the sampled branch below.
+            let (mut y, mut ydot) = (DVector::zeros(row::COUNT), DVector::zeros(row::COUNT));
+            let sc = psi.sin_cos();
+            let sc_t = T::from(psi).sin_cos();
+            for pt in &self.model.points {
+                Self::field_values(&pt.shapes, p, pdot, &mut y, &mut ydot);
+                let kin = self.kinematics_as(pt, control, &y, &ydot, |v, _| v, |v| v);
+                let (lambda, dlambda_dpsi) = self.flight.inflow.lambda_and_rate(pt.x, sc);
+                let flight = FlightState {
+                    mu: T::from(self.flight.advance_ratio),
+                    lambda,
+                    dlambda_dpsi,
+                    psi: T::from(psi),
+                };
+                let l =
+                    section_loads_at(&kin, &flight, sc_t, &self.flight.airfoil, &self.flight.aero);
+                let aero = [l.px, l.py, l.pz, l.q_phi];
+                if let Some(md) = &pt.moderate {
+                    let input = pt.moderate_input(tc_sc);
+                    md.add_force(&mut f, &input, p, pdot, ydot[row::V], aero[0], &mut ws);
+                }
+                Self::add_point_force(&mut f, pt, tc, aero);
+            }
+            return f;
+        }
         for pt in &self.model.points {
             let y = &pt.shapes * p;
             let ydot = &pt.shapes * pdot;
