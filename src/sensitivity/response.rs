@@ -24,7 +24,7 @@ use crate::analysis::{
     fet_control_derivative, flight_condition, trim_residual_of, AnalysisError, Case,
     TrimmedResponse,
 };
-use crate::loads::force_summation::root_loads_generic;
+use crate::loads::force_summation::root_loads_with_aero;
 use crate::loads::hub::{hub_harmonics, RootLoads};
 use crate::response::fet::{residual, residual_generic, FetError};
 use crate::response::fet_factor::FetFactor;
@@ -157,26 +157,29 @@ impl<'a> TrimmedState<'a> {
         let response = &self.trimmed.response;
         let tangent = response.with_nodes(dxi);
         let n = self.case.settings.azimuth_samples;
-        let mut eps = Vec::with_capacity(n);
-        for j in 0..n {
+        // The samples are independent: in parallel ([`crate::parallel`]), collected in order;
+        // the force summation reuses the strip loads of F, as `analysis::hub_loads_of` does.
+        let eps = crate::parallel::map(n, |j| {
             let psi = 2.0 * std::f64::consts::PI * j as f64 / n as f64;
             let (p, pd) = response.state(psi);
             let (dp, dpd) = tangent.state(psi);
             let p = lift_vector::<Dual64>(&p, Some(&dp));
             let pd = lift_vector::<Dual64>(&pd, Some(&dpd));
-            let f = system.force_value(psi, &p, &pd);
+            let (f, samples) = system.force_value_with_aero(psi, &p, &pd);
             let f = DMatrix::from_column_slice(f.len(), 1, f.as_slice());
             let pdd = cholesky_solve(system.mass_matrix(), &f).ok_or(AnalysisError::Response(
                 FetError::SingularJacobian { iteration: 0 },
             ))?;
             let pdd = DVector::from_column_slice(pdd.as_slice());
             let (force, moment) =
-                root_loads_generic(&system, psi, &p, &pd, &pdd, self.case.blade.root_offset());
-            eps.push(RootLoads {
+                root_loads_with_aero(&system, psi, &pdd, &samples, self.case.blade.root_offset());
+            Ok(RootLoads {
                 force: force.map(|v| v.eps),
                 moment: moment.map(|v| v.eps),
-            });
-        }
+            })
+        })
+        .into_iter()
+        .collect::<Result<Vec<_>, AnalysisError>>()?;
         // The hub transformation and the harmonics are linear: apply them to the ε parts. The
         // real parts are the converged solution's own hub loads.
         let d = hub_harmonics(&eps, self.case.n_blades)?;
