@@ -278,6 +278,18 @@ impl<'a, T: Scalar> RotorSystem<'a, T> {
         }
     }
 
+    /// The flight state of a station at ψ with (sinψ, cosψ) = `sc` given (the inflow's
+    /// `lambda_and_rate` at them), for evaluations that take them once per azimuth.
+    fn flight_state_at(&self, x: f64, psi: f64, sc: (f64, f64)) -> FlightState<T> {
+        let (lambda, dlambda_dpsi) = self.flight.inflow.lambda_and_rate(x, sc);
+        FlightState {
+            mu: T::from(self.flight.advance_ratio),
+            lambda,
+            dlambda_dpsi,
+            psi: T::from(psi),
+        }
+    }
+
     /// Aerodynamic loads (without the apparent-mass part) at a point: (p_x, p_y, p_z, q_φ).
     pub fn aero_loads(
         &self,
@@ -354,38 +366,23 @@ impl<'a, T: Scalar> RotorSystem<'a, T> {
         let tc_sc = tc.sin_cos();
         let mut f = -(self.model.stiffness.value(tc) * p) - &self.model.coriolis * pdot;
         let mut ws = self.moderate_workspace();
-        if samples.is_none() {
-            // F alone (the FET residual's case): the field values into two reused buffers
-            // (`field_values`, the sums of `mul_to`), and sinψ, cosψ once for every point; the
-            // same operations on the same values as the sampled branch below.
-            let (mut y, mut ydot) = (DVector::zeros(row::COUNT), DVector::zeros(row::COUNT));
-            let sc = psi.sin_cos();
-            let sc_t = T::from(psi).sin_cos();
-            for pt in &self.model.points {
-                Self::field_values(&pt.shapes, p, pdot, &mut y, &mut ydot);
-                let kin = self.kinematics_as(pt, control, &y, &ydot, |v, _| v, |v| v);
-                let (lambda, dlambda_dpsi) = self.flight.inflow.lambda_and_rate(pt.x, sc);
-                let flight = FlightState {
-                    mu: T::from(self.flight.advance_ratio),
-                    lambda,
-                    dlambda_dpsi,
-                    psi: T::from(psi),
-                };
-                let l =
-                    section_loads_at(&kin, &flight, sc_t, &self.flight.airfoil, &self.flight.aero);
-                let aero = [l.px, l.py, l.pz, l.q_phi];
-                if let Some(md) = &pt.moderate {
-                    let input = pt.moderate_input(tc_sc);
-                    md.add_force(&mut f, &input, p, pdot, ydot[row::V], aero[0], &mut ws);
-                }
-                Self::add_point_force(&mut f, pt, tc, aero);
-            }
-            return f;
-        }
+        // sinψ, cosψ once for every point; the field values into two reused buffers, all rows
+        // (`mul_to`) when the samples keep them for the force summation, else only the rows the
+        // strip loads read (`field_values`, the same sums).
+        let sc = psi.sin_cos();
+        let sc_t = T::from(psi).sin_cos();
+        let (mut y, mut ydot) = (DVector::zeros(row::COUNT), DVector::zeros(row::COUNT));
         for pt in &self.model.points {
-            let y = &pt.shapes * p;
-            let ydot = &pt.shapes * pdot;
-            let aero = self.aero_loads(pt, psi, &y, &ydot);
+            if samples.is_some() {
+                pt.shapes.mul_to(p, &mut y);
+                pt.shapes.mul_to(pdot, &mut ydot);
+            } else {
+                Self::field_values(&pt.shapes, p, pdot, &mut y, &mut ydot);
+            }
+            let kin = self.kinematics_as(pt, control, &y, &ydot, |v, _| v, |v| v);
+            let flight = self.flight_state_at(pt.x, psi, sc);
+            let l = section_loads_at(&kin, &flight, sc_t, &self.flight.airfoil, &self.flight.aero);
+            let aero = [l.px, l.py, l.pz, l.q_phi];
             let foreshortening = pt.moderate.as_ref().and_then(|md| {
                 let input = pt.moderate_input(tc_sc);
                 md.add_force(&mut f, &input, p, pdot, ydot[row::V], aero[0], &mut ws);
@@ -395,8 +392,8 @@ impl<'a, T: Scalar> RotorSystem<'a, T> {
             });
             if let Some(out) = samples.as_deref_mut() {
                 out.push(PointSample {
-                    y,
-                    ydot,
+                    y: y.clone(),
+                    ydot: ydot.clone(),
                     aero,
                     foreshortening,
                 });
@@ -881,13 +878,7 @@ impl<T: Scalar> RotorSystem<'_, T> {
         for (ip, pt) in self.model.points.iter().enumerate() {
             Self::field_values(&pt.shapes, p, pdot, y, ydot);
             let kin = self.kinematics_as(pt, control, y, ydot, |v, _| v, |v| v);
-            let (lambda, dlambda_dpsi) = self.flight.inflow.lambda_and_rate(pt.x, sc);
-            let flight = FlightState {
-                mu: T::from(self.flight.advance_ratio),
-                lambda,
-                dlambda_dpsi,
-                psi: T::from(psi),
-            };
+            let flight = self.flight_state_at(pt.x, psi, sc);
             let lt = section_loads_tangent_at(
                 &kin,
                 &flight,
