@@ -141,11 +141,7 @@ fn monodromy_does_not_depend_on_the_thread_count() {
     let flight = flight_condition(&case, &x);
     let labels = &case.settings.stability_modes;
     let phi_with = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
+        numeric::in_pool(threads, || {
             let mut lin = LinearizedRotor::new(&model, &flight, &trimmed.response, labels).unwrap();
             monodromy(&mut lin, &case.settings.floquet).unwrap().phi
         })

@@ -17,13 +17,8 @@ fn trimmed_response_does_not_depend_on_the_thread_count() {
     let job = numeric::analysis_job(include_str!("../examples/optimization_uncoupled.json"));
     let (_, case, _) = case_from_job(&job).unwrap();
     let (model, _, _) = modal_model_with_parts(&case.blade, &case.settings).unwrap();
-    let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| trimmed_response(&case, &model).unwrap())
-    };
+    let run =
+        |threads: usize| numeric::in_pool(threads, || trimmed_response(&case, &model).unwrap());
     let one = run(1);
     for threads in [2, 3] {
         let other = run(threads);
@@ -53,11 +48,7 @@ fn floquet_sensitivities_do_not_depend_on_the_thread_count() {
     let (model, modes, parts) = modal_model_with_parts(&case.blade, &case.settings).unwrap();
     let trimmed = trimmed_response(&case, &model).unwrap();
     let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
+        numeric::in_pool(threads, || {
             analysis_sensitivities(&case, &model, &modes, &parts, &trimmed, &derivs, true)
                 .unwrap()
                 .stability

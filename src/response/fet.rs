@@ -280,7 +280,6 @@ fn check_force(ev: &ForceEval, n: usize) -> Result<(), FetError> {
 /// element-major order, evaluated in parallel ([`crate::parallel`]): the points are
 /// independent, and each value is the one a sequential loop would give, so the residual below
 /// does not depend on the thread count.
-#[allow(clippy::type_complexity)]
 fn quadrature_forces<S: PeriodicSystem + ?Sized>(
     system: &S,
     xi: &DVector<f64>,

@@ -49,3 +49,13 @@ pub fn analysis_job(study: &str) -> serde_json::Value {
     o.insert("kind".into(), serde_json::json!("analysis"));
     v
 }
+
+/// `f()` run in a rayon pool of `threads` threads (the parallel evaluations of an analysis use
+/// the current pool), for the thread-count independence checks.
+pub fn in_pool<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("a rayon pool")
+        .install(f)
+}
