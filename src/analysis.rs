@@ -19,6 +19,7 @@ use crate::response::fet::{
 };
 use crate::response::fet_factor::FetFactor;
 use crate::response::moderate::{ModeratePoint, StructuralModel};
+use crate::response::moderate_tensor::ModerateTensors;
 use crate::response::pitch::{PitchInterpolant, DEFAULT_NODES, DEFAULT_PITCH_RANGE};
 use crate::response::rotor::{FlightCondition, ForceTangent, ModalModel, RotorSystem, SpanPoint};
 use crate::trim::coupled::{CoupledProblem, CoupledStart};
@@ -245,6 +246,7 @@ pub fn modal_model_with_parts(
         structural_mass,
         coriolis,
         stiffness,
+        moderate_tensors: ModerateTensors::build(&points),
         points,
     };
     let parts = ModalParts {

@@ -199,9 +199,18 @@ fn max_abs_diff<T: Scalar>(a: &[T], b: &[T]) -> f64 {
     })
 }
 
+/// Largest |entry| over the value and ε parts.
+fn max_abs<T: Scalar>(a: &[T]) -> f64 {
+    a.iter()
+        .fold(0.0f64, |m, x| m.max(x.value().abs()).max(x.slope().abs()))
+}
+
 /// `force_tangent_into` (the stability path: tangents only, into reused buffers) against the
 /// tangents of `force_generic` over the states of the tests above, one workspace reused across
-/// all of them: the same operations in the same order, so the difference is exactly zero.
+/// all of them, relative to the largest entry. With the linear structure the operations are
+/// the same in the same order, so the difference is exactly zero; the moderate-deflection
+/// terms come from the span-summed tensors of `response::moderate_tensor`, the same sums in
+/// another order.
 fn tangent_only_difference<T: Scalar>(
     system: &RotorSystem<'_, T>,
     out: &mut ForceTangent<T>,
@@ -212,7 +221,9 @@ fn tangent_only_difference<T: Scalar>(
     let (_, a, b) = system.force_generic(psi, p, pd);
     system.force_tangent_into(psi, p, pd, out);
     let (dp, dpd) = (out.df_dp().clone_owned(), out.df_dpdot().clone_owned());
+    let scale = max_abs(a.as_slice()).max(max_abs(b.as_slice()));
     max_abs_diff(dp.as_slice(), a.as_slice()).max(max_abs_diff(dpd.as_slice(), b.as_slice()))
+        / scale
 }
 
 #[test]
@@ -236,6 +247,10 @@ fn tangent_only_force_equals_force_generic_for(structure: &str) {
     );
     let n = model.labels.len();
     let lifted: ModalModel<Dual64> = ModalTangent::lift(&model, None);
+    // Bitwise for the linear structure; for the moderate-deflection terms rounding of sums
+    // reordered over 20 points and 8 modes, a few units of the last place of the largest entry.
+    let tol = if structure == "linear" { 0.0 } else { 1e-14 };
+    let mut worst = 0.0f64;
     let mut rng = Lcg(0x7a46_e417);
     let mut count = 0;
     for mu in [0.3, 0.5] {
@@ -255,19 +270,24 @@ fn tangent_only_force_equals_force_generic_for(structure: &str) {
                 let amp = if k % 4 == 3 { 1e-7 } else { 0.05 };
                 let (p, pd) = random_state(&mut rng, n, amp);
                 let d = tangent_only_difference(&system, &mut out, psi, &p, &pd);
-                assert!(d == 0.0, "f64, μ = {mu}, {opt:?}, ψ = {psi}: {d:e}");
+                assert!(d <= tol, "f64, μ = {mu}, {opt:?}, ψ = {psi}: {d:e}");
+                worst = worst.max(d);
                 if k % 3 == 0 {
                     let (p1, pd1) = random_state(&mut rng, n, 0.05);
                     let p = p.zip_map(&p1, Dual64::new);
                     let pd = pd.zip_map(&pd1, Dual64::new);
                     let d = tangent_only_difference(&system_d, &mut out_d, psi, &p, &pd);
-                    assert!(d == 0.0, "Dual64, μ = {mu}, {opt:?}, ψ = {psi}: {d:e}");
+                    assert!(d <= tol, "Dual64, μ = {mu}, {opt:?}, ψ = {psi}: {d:e}");
+                    worst = worst.max(d);
                 }
                 count += 1;
             }
         }
     }
-    eprintln!("tangent-only force ({structure}): {count} states, bitwise equal to force_generic");
+    eprintln!(
+        "tangent-only force ({structure}): {count} states, worst relative difference to \
+         force_generic {worst:e}"
+    );
 }
 
 type Local<T> = DualVec<T, Const<11>>;

@@ -21,7 +21,7 @@ use nalgebra::{DMatrix, DVector, Matrix6};
 use rotoropt::analysis::{flight_condition, modal_model_with_parts, Case, ModalParts};
 use rotoropt::blade::{BladeModel, SectionProps};
 use rotoropt::response::moderate::{ModeratePoint, PointInput, StructuralModel, Workspace};
-use rotoropt::response::rotor::{row, ModalModel, RotorSystem};
+use rotoropt::response::rotor::{row, ForceTangent, ModalModel, RotorSystem};
 use rotoropt::spec::analysis::case_from_job;
 use serde_json::{json, Value};
 
@@ -258,23 +258,6 @@ fn point_tangents_match_central_differences() {
             &mut ws,
         );
         assert!(rel_diff(f.as_slice(), pf.force(&p, &pd).as_slice()) < 1e-15);
-        // The tangent-only entry point (the Floquet path's) gives the same matrices.
-        let (mut a_only, mut b_only) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n));
-        let mut ws = Workspace::new(n);
-        pf.md.add_tangent(
-            a_only.as_mut_slice(),
-            b_only.as_mut_slice(),
-            &pf.input,
-            &p,
-            &pd,
-            pf.v_dot(&pd),
-            pf.p_x(&p, &pd),
-            &(&pf.px.1 * pt.weight),
-            &(&pf.px.2 * pt.weight),
-            &mut ws,
-        );
-        assert_eq!(a_only, a);
-        assert_eq!(b_only, b);
         let fd_p = central_jacobian(|q| pf.force(q, &pd), &p, 1e-6);
         let fd_pd = central_jacobian(|q| pf.force(&p, q), &pd, 1e-6);
         let (dp, dpd) = (
@@ -491,4 +474,42 @@ fn the_default_structure_is_moderate_deflection() {
     assert_eq!(case.settings.structure, StructuralModel::ModerateDeflection);
     let (model, _) = model_of(&case);
     assert!(model.points.iter().all(|pt| pt.moderate.is_some()));
+}
+
+/// The span-summed tensors of `response::moderate_tensor` (the tangent-only force path of the
+/// Floquet analysis) against the per-point tangents of `force_generic`, on a blade that
+/// exercises every term: the coupled layup (K45, and K56 through the bending block), a built-in
+/// twist of −8° (the angle addition folded into the tensors), both pitch signs and large and
+/// small states. Reference: the per-point closed forms, themselves checked against central
+/// differences above. The tensors are the same sums in another order: tolerance 1e-14 of the
+/// largest entry (rounding of a few hundred products).
+#[test]
+fn span_summed_tensors_equal_the_per_point_tangents() {
+    let mut v = analysis_job(include_str!("../examples/optimization_flap_positive.json"));
+    v["settings"] = json!({"structure": "moderate_deflection"});
+    v["rotor"]["twist_deg"] = json!(-8.0);
+    let (_, case, _) = case_from_job(&v).unwrap();
+    let (model, _) = model_of(&case);
+    assert!(model.points.iter().any(|pt| pt.builtin_pitch.abs() > 0.05));
+    assert!(model.moderate_tensors.is_some());
+    let n = model.labels.len();
+    let mut rng = Lcg(23);
+    let mut worst = 0.0f64;
+    for theta0 in [0.15, -0.1] {
+        let x = [theta0, 0.04, -0.09, 0.06, 0.0, 0.04];
+        let flight = flight_condition(&case, &x);
+        let system = RotorSystem::new(&model, &flight);
+        let mut out = ForceTangent::new(&system);
+        for (k, psi) in [0.3, 1.9, 3.6, 5.2].into_iter().enumerate() {
+            let amp = if k == 3 { 1e-6 } else { 0.05 };
+            let (p, pd) = (rng.vector(n, amp), rng.vector(n, amp));
+            let (_, a, b) = system.force_generic(psi, &p, &pd);
+            system.force_tangent_into(psi, &p, &pd, &mut out);
+            let scale = a.amax().max(b.amax());
+            let d = (out.df_dp() - &a).amax().max((out.df_dpdot() - &b).amax()) / scale;
+            assert!(d < 1e-14, "θ₀ = {theta0}, ψ = {psi}: {d:e}");
+            worst = worst.max(d);
+        }
+    }
+    eprintln!("span-summed tensors: worst relative difference {worst:e}");
 }

@@ -10,12 +10,14 @@
 //! * [`rotor`]: the modal reduction of the blade (§5.1) that turns the FE model and the strip
 //!   loads into a [`PeriodicSystem`];
 //! * [`pitch`]: the modal stiffness as a function of the control pitch;
-//! * [`moderate`]: the optional moderate-deflection (Hodges–Dowell) terms (§3.7).
+//! * [`moderate`]: the optional moderate-deflection (Hodges–Dowell) terms (§3.7);
+//! * [`moderate_tensor`]: their state-linear tangents summed over the span once per design.
 
 pub mod fet;
 pub mod fet_factor;
 pub mod harmonic;
 pub mod moderate;
+pub mod moderate_tensor;
 pub mod pitch;
 pub mod rotor;
 

@@ -269,6 +269,22 @@ impl<T: Scalar> ModeratePoint<T> {
         }
     }
 
+    /// out = A p (the foreshortening matrix times p), for the tangents of
+    /// [`crate::response::moderate_tensor`].
+    pub fn foreshortening_times(&self, p: &[T], out: &mut [T]) {
+        out.fill(T::zero());
+        for (col, &pj) in self
+            .foreshortening
+            .as_slice()
+            .chunks_exact(out.len())
+            .zip(p)
+        {
+            for (o, &aij) in out.iter_mut().zip(col) {
+                *o += aij * pj;
+            }
+        }
+    }
+
     /// ΔU = φ h at the point (per unit length), for the energy checks.
     pub fn energy(&self, input: &PointInput<'_, T>, p: &DVector<T>, ws: &mut Workspace<T>) -> T {
         let sc = self.prepare(input, p, p, ws, false);
@@ -353,7 +369,7 @@ impl<T: Scalar> ModeratePoint<T> {
     }
 
     /// [`Self::add_force`] and the point's tangents added to `df_dp`, `df_dpdot`
-    /// ([`Self::add_tangent`]); `dpx_dp`, `dpx_dpdot` are w·∂p_x/∂p and w·∂p_x/∂ṗ (the
+    /// ([`Self::prepared_tangent`]); `dpx_dp`, `dpx_dpdot` are w·∂p_x/∂p and w·∂p_x/∂ṗ (the
     /// weighted axial-load gradients the strip tangent already gives).
     #[allow(clippy::too_many_arguments)]
     pub fn add_force_and_tangent(
@@ -382,28 +398,6 @@ impl<T: Scalar> ModeratePoint<T> {
             dpx_dp,
             dpx_dpdot,
             ws,
-        );
-    }
-
-    /// The tangents of the point's terms alone (no F), added to the column-major n × n
-    /// `df_dp` and `df_dpdot`. Arguments as [`Self::add_force_and_tangent`].
-    #[allow(clippy::too_many_arguments)]
-    pub fn add_tangent(
-        &self,
-        df_dp: &mut [T],
-        df_dpdot: &mut [T],
-        input: &PointInput<'_, T>,
-        p: &DVector<T>,
-        pdot: &DVector<T>,
-        v_dot: T,
-        p_x: T,
-        dpx_dp: &DVector<T>,
-        dpx_dpdot: &DVector<T>,
-        ws: &mut Workspace<T>,
-    ) {
-        let sc = self.prepare(input, p, pdot, ws, true);
-        self.prepared_tangent(
-            df_dp, df_dpdot, input, sc.phi, v_dot, p_x, dpx_dp, dpx_dpdot, ws,
         );
     }
 

@@ -27,6 +27,7 @@
 
 use super::fet::{ForceEval, PeriodicSystem};
 use super::moderate::{Foreshortening, ModeratePoint, PointInput, Workspace};
+use super::moderate_tensor::ModerateTensors;
 use super::pitch::PitchInterpolant;
 use crate::aero::airfoil::AirfoilSettings;
 use crate::aero::inflow::InflowField;
@@ -108,6 +109,9 @@ pub struct ModalModel<T: Scalar = f64> {
     /// K̄ as a function of the control pitch.
     pub stiffness: PitchInterpolant<T>,
     pub points: Vec<SpanPoint<T>>,
+    /// The span-summed moderate-deflection tangent tensors of the points
+    /// ([`ModerateTensors::build`]; `None` for the linear structure).
+    pub moderate_tensors: Option<ModerateTensors<T>>,
 }
 
 /// The flight condition and aerodynamic model that, with the controls, define the forcing.
@@ -783,14 +787,13 @@ pub struct ForceTangent<T: Scalar = f64> {
     moderate: Option<ModerateTangent<T>>,
 }
 
-/// The buffers of the moderate-deflection terms in [`RotorSystem::force_tangent_into`]. Their
-/// contributions are added in the order of `force_generic` (−K̄, the per-point terms, then the
-/// linear product), so the sums agree.
+/// The buffers of the moderate-deflection terms in [`RotorSystem::force_tangent_into`]: the
+/// output shapes with each point's axial column S_u − A p (the rank-one −A p (w∂p_x/∂·)ᵀ
+/// taken into the load-gradient product) and A p.
 #[derive(Debug, Clone)]
 struct ModerateTangent<T: Scalar> {
-    ws: Workspace<T>,
-    dpx_dp: DVector<T>,
-    dpx_dpdot: DVector<T>,
+    out_shapes: DMatrix<T>,
+    a_p: Vec<T>,
 }
 
 impl<T: Scalar> ForceTangent<T> {
@@ -810,9 +813,8 @@ impl<T: Scalar> ForceTangent<T> {
                 .iter()
                 .any(|pt| pt.moderate.is_some())
                 .then(|| ModerateTangent {
-                    ws: Workspace::new(n),
-                    dpx_dp: DVector::zeros(n),
-                    dpx_dpdot: DVector::zeros(n),
+                    out_shapes: DMatrix::zeros(n, rows),
+                    a_p: vec![T::zero(); n],
                 }),
         }
     }
@@ -875,6 +877,10 @@ impl<T: Scalar> RotorSystem<'_, T> {
             ..
         } = out;
         let (a_disp, a_rate) = a.as_mut_slice().split_at_mut(n * rows);
+        let tensors = self.model.moderate_tensors.as_ref();
+        if let (Some(mt), Some(_)) = (moderate.as_mut(), tensors) {
+            mt.out_shapes.copy_from(&self.out_shapes);
+        }
         for (ip, pt) in self.model.points.iter().enumerate() {
             Self::field_values(&pt.shapes, p, pdot, y, ydot);
             let kin = self.kinematics_as(pt, control, y, ydot, |v, _| v, |v| v);
@@ -887,27 +893,29 @@ impl<T: Scalar> RotorSystem<'_, T> {
                 &self.flight.aero,
             );
             Self::gradient_rows(pt, &lt.grad, 4 * ip, rows, a_disp, a_rate);
-            if let (Some(md), Some(mt)) = (&pt.moderate, moderate.as_mut()) {
-                for j in 0..n {
-                    mt.dpx_dp[j] = a_disp[j * rows + 4 * ip];
-                    mt.dpx_dpdot[j] = a_rate[j * rows + 4 * ip];
+            if let (Some(md), Some(mt), Some(_)) = (&pt.moderate, moderate.as_mut(), tensors) {
+                // The p_x terms of the point (module docs of `moderate_tensor`): −w p_x A into
+                // ∂F/∂p, and S_u − A p as its axial output shape for the product below.
+                md.foreshortening_times(p.as_slice(), &mut mt.a_p);
+                let axial = mt.out_shapes.column_mut(4 * ip);
+                for (o, &ap) in axial.into_iter().zip(&mt.a_p) {
+                    *o -= ap;
                 }
-                let (dp, dpd) = tangents.as_mut_slice().split_at_mut(n * n);
-                md.add_tangent(
-                    dp,
-                    dpd,
-                    &pt.moderate_input(tc_sc),
-                    p,
-                    pdot,
-                    ydot[row::V],
-                    lt.loads.px,
-                    &mt.dpx_dp,
-                    &mt.dpx_dpdot,
-                    &mut mt.ws,
-                );
+                let tension = -(lt.loads.px * pt.weight);
+                let dp = &mut tangents.as_mut_slice()[..n * n];
+                for (d, &aij) in dp.iter_mut().zip(md.foreshortening.as_slice()) {
+                    *d += aij * tension;
+                }
             }
         }
-        T::gemm_acc(tangents, &self.out_shapes, a);
+        match (moderate.as_ref(), tensors) {
+            (Some(mt), Some(tensors)) => {
+                T::gemm_acc(tangents, &mt.out_shapes, a);
+                let (dp, dpd) = tangents.as_mut_slice().split_at_mut(n * n);
+                tensors.add_tangent(dp, dpd, p.as_slice(), pdot.as_slice(), tc_sc);
+            }
+            _ => T::gemm_acc(tangents, &self.out_shapes, a),
+        }
     }
 
     /// y = S p and ẏ = S ṗ on the field rows the strip kinematics read ([`DISP_ROWS`],

@@ -25,6 +25,7 @@
 use crate::analysis::{bending_block, bending_moment_shapes, AnalysisError, ModalParts};
 use crate::blade::{mode_tangents, BladeModel};
 use crate::response::moderate::ModeratePoint;
+use crate::response::moderate_tensor::ModerateTensors;
 use crate::response::rotor::{ModalModel, SpanPoint};
 use crate::scalar::lift_matrix;
 use nalgebra::{DMatrix, Matrix6};
@@ -133,7 +134,7 @@ impl ModalTangent {
     /// The model with every design-dependent matrix carrying this tangent as its ε part
     /// (`None`: the model itself, with zero tangents).
     pub fn lift(model: &ModalModel, tangent: Option<&ModalTangent>) -> ModalModel<Dual64> {
-        ModalModel {
+        let mut lifted = ModalModel {
             labels: model.labels.clone(),
             frequencies: model.frequencies.clone(),
             structural_mass: lift_matrix(
@@ -174,6 +175,9 @@ impl ModalTangent {
                     }),
                 })
                 .collect(),
-        }
+            moderate_tensors: None,
+        };
+        lifted.moderate_tensors = ModerateTensors::build(&lifted.points);
+        lifted
     }
 }
