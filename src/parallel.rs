@@ -1,6 +1,6 @@
 //! Data parallelism for the independent evaluations inside one analysis: the FET residual's
 //! quadrature-point forces, the hub loads' azimuth samples, the Floquet stage matrices and their
-//! design derivatives.
+//! design derivatives (evaluated while the previous batch is integrated, [`join`]).
 //!
 //! They run on rayon's process-wide pool (`RAYON_NUM_THREADS` threads, default one per core),
 //! shared by all workers of a service. Every item is computed by the same operations whichever
@@ -25,8 +25,26 @@ pub fn map<T: Send, F: Fn(usize) -> T + Sync + Send>(n: usize, f: F) -> Vec<T> {
     }
 }
 
-/// `f(state, &items[j], &mut out[j])` for every j, over contiguous chunks (one per thread), each
-/// chunk with its own `state` from `init` (reusable buffers).
+/// `(a(), b())`, the two possibly at the same time on the pool (`rayon::join`); with a
+/// one-thread pool, `a` then `b` in the calling thread.
+pub fn join<A, B, RA, RB>(a: A, b: B) -> (RA, RB)
+where
+    A: FnOnce() -> RA + Send,
+    B: FnOnce() -> RB + Send,
+    RA: Send,
+    RB: Send,
+{
+    if threads() == 1 {
+        let ra = a();
+        (ra, b())
+    } else {
+        rayon::join(a, b)
+    }
+}
+
+/// `f(state, &items[j], &mut out[j])` for every j, over contiguous chunks (four per thread, so
+/// that a thread busy elsewhere, e.g. integrating the previous Floquet batch, leaves the others
+/// most of the work), each chunk with its own `state` from `init` (reusable buffers).
 pub fn for_each_chunk<I, O, S, Init, F>(items: &[I], out: &mut [O], init: Init, f: F)
 where
     I: Sync,
@@ -42,7 +60,7 @@ where
         }
         return;
     }
-    let chunk = items.len().div_ceil(threads);
+    let chunk = items.len().div_ceil(4 * threads);
     out.par_chunks_mut(chunk)
         .zip(items.par_chunks(chunk))
         .for_each(|(outs, items)| {

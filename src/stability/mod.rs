@@ -39,7 +39,7 @@ pub const PERIOD: f64 = 2.0 * PI;
 /// One Floquet analysis: monodromy, eigen-analysis and identified modes.
 ///
 /// Convenience wrapper around [`monodromy`], [`floquet_eigen`] and [`identify_modes`].
-pub fn analyze<S: PeriodicSystem + ?Sized>(
+pub fn analyze<S: PeriodicSystem + Send + ?Sized>(
     system: &mut S,
     coordinates: &[ModalCoordinate],
     settings: &TransitionSettings,

@@ -77,101 +77,51 @@ fn stage_azimuth(k: usize, h: f64) -> f64 {
     }
 }
 
-/// How many stage matrices [`Tabulated`] evaluates per batch: enough to keep the threads of
-/// [`PeriodicSystem::fill_all`] busy, few enough to bound the memory (≈ 1.5 KB each for the
-/// paper's 14 states) for any step count.
+/// How many stage matrices are evaluated per batch (two per RK4 step): enough to keep the
+/// threads of [`PeriodicSystem::fill_all`] busy, few enough to bound the memory (≈ 1.5 KB each
+/// for the paper's 14 states, two batches held) for any step count.
 const TABLE_BATCH: usize = 256;
 
-/// The stage matrices of [`integrate`] (and their parameter derivatives, `np` of them)
-/// evaluated ahead in batches by [`PeriodicSystem::fill_all`] or
-/// [`PeriodicSystemSensitivity::fill_all_with_derivatives`], then handed out in evaluation order.
-struct Tabulated {
-    h: f64,
-    total: usize,
-    start: usize,
-    next: usize,
+/// One batch of stage matrices: A (and ∂A/∂D_k) at the azimuths `psis`, the stages
+/// ψ_i + h/2, ψ_i + h of consecutive steps i, evaluated by [`PeriodicSystem::fill_all`] or
+/// [`PeriodicSystemSensitivity::fill_all_with_derivatives`].
+struct StageBatch {
+    /// The first step the batch serves.
+    first_step: usize,
     psis: Vec<f64>,
-    table: Vec<DMatrix<f64>>,
-    d_table: Vec<Vec<DMatrix<f64>>>,
+    a: Vec<DMatrix<f64>>,
+    da: Vec<Vec<DMatrix<f64>>>,
 }
 
-impl Tabulated {
-    fn new(n: usize, np: usize, steps: usize) -> Self {
-        let h = PERIOD / steps as f64;
-        let total = 2 * steps + 1;
-        let batch = TABLE_BATCH.min(total);
+impl StageBatch {
+    fn new(n: usize, np: usize, len: usize) -> Self {
         Self {
-            h,
-            total,
-            start: 0,
-            next: 0,
-            psis: Vec::with_capacity(batch),
-            table: vec![DMatrix::zeros(n, n); batch],
-            d_table: if np == 0 {
-                Vec::new()
-            } else {
-                vec![vec![DMatrix::zeros(n, n); np]; batch]
-            },
+            first_step: 0,
+            psis: Vec::with_capacity(len),
+            a: vec![DMatrix::zeros(n, n); len],
+            da: vec![vec![DMatrix::zeros(n, n); np]; if np == 0 { 0 } else { len }],
         }
     }
 
-    /// Set up the azimuths of the next batch when the current one is used up; its length.
-    fn refill(&mut self) -> Option<usize> {
-        let k = self.next;
-        if k < self.start + self.psis.len() {
-            return None;
-        }
-        let len = self.table.len().min(self.total.saturating_sub(k)).max(1);
-        self.start = k;
+    /// Set the batch to steps `first..last`: stage indices 2·first + 1 … 2·last of
+    /// [`stage_azimuth`].
+    fn set_steps(&mut self, first: usize, last: usize, h: f64) {
+        self.first_step = first;
         self.psis.clear();
         self.psis
-            .extend((k..k + len).map(|j| stage_azimuth(j, self.h)));
-        Some(len)
+            .extend((2 * first + 1..=2 * last).map(|k| stage_azimuth(k, h)));
     }
 
-    /// The next stage matrix into `a` and its derivatives into `da` (its azimuth is
-    /// `stage_azimuth(next)`).
-    fn hand_out(&mut self, a: &mut DMatrix<f64>, da: &mut [DMatrix<f64>]) {
-        let j = self.next - self.start;
-        copy_or_replace(a, &self.table[j]);
-        if let Some(d) = self.d_table.get(j) {
-            for (dst, src) in da.iter_mut().zip(d) {
-                copy_or_replace(dst, src);
-            }
-        }
-        self.next += 1;
+    /// The filled part: (azimuths, A, ∂A/∂D) for the batch's steps.
+    #[allow(clippy::type_complexity)]
+    fn parts(&mut self) -> (&[f64], &mut [DMatrix<f64>], &mut [Vec<DMatrix<f64>>]) {
+        let len = self.psis.len();
+        let da_len = if self.da.is_empty() { 0 } else { len };
+        (&self.psis, &mut self.a[..len], &mut self.da[..da_len])
     }
 
-    fn next_value<S: PeriodicSystem + ?Sized>(&mut self, system: &mut S, a: &mut DMatrix<f64>) {
-        if let Some(len) = self.refill() {
-            system.fill_all(&self.psis, &mut self.table[..len]);
-        }
-        self.hand_out(a, &mut []);
-    }
-
-    fn next_with_derivatives<S: PeriodicSystemSensitivity + ?Sized>(
-        &mut self,
-        system: &mut S,
-        a: &mut DMatrix<f64>,
-        da: &mut [DMatrix<f64>],
-    ) {
-        if let Some(len) = self.refill() {
-            system.fill_all_with_derivatives(
-                &self.psis,
-                &mut self.table[..len],
-                &mut self.d_table[..len],
-            );
-        }
-        self.hand_out(a, da);
-    }
-}
-
-/// dst ← src; a system that resized its matrix hands the wrong shape on for `eval` to report.
-fn copy_or_replace(dst: &mut DMatrix<f64>, src: &DMatrix<f64>) {
-    if dst.shape() == src.shape() {
-        dst.copy_from(src);
-    } else {
-        *dst = src.clone();
+    fn steps(&self) -> usize {
+        self.psis.len() / 2
     }
 }
 
@@ -282,15 +232,14 @@ pub struct MonodromySensitivity {
 }
 
 /// Φ(2π) of `system` by RK4 (§8.2).
-pub fn monodromy<S: PeriodicSystem + ?Sized>(
+pub fn monodromy<S: PeriodicSystem + Send + ?Sized>(
     system: &mut S,
     settings: &TransitionSettings,
 ) -> Result<Monodromy, StabilityError> {
     let n = system.dim();
-    // The stage matrices come from `fill_all` in batches (possibly in parallel), in the order
-    // `integrate` asks for them.
-    let mut table = Tabulated::new(n, 0, settings.steps_per_period.max(1));
-    let (phi, _, h) = integrate(n, 0, settings, |_, a, _| table.next_value(system, a))?;
+    let (phi, _, h) = integrate(system, n, 0, settings, |sys, psis, a, _| {
+        sys.fill_all(psis, a)
+    })?;
     Ok(Monodromy {
         phi,
         steps: settings.steps_per_period,
@@ -299,15 +248,14 @@ pub fn monodromy<S: PeriodicSystem + ?Sized>(
 }
 
 /// Φ(2π) and dΦ(2π)/dD_k by RK4 on the augmented (value, sensitivity) system (§9.4).
-pub fn monodromy_with_sensitivities<S: PeriodicSystemSensitivity + ?Sized>(
+pub fn monodromy_with_sensitivities<S: PeriodicSystemSensitivity + Send + ?Sized>(
     system: &mut S,
     settings: &TransitionSettings,
 ) -> Result<MonodromySensitivity, StabilityError> {
     let n = system.dim();
     let np = system.n_params();
-    let mut table = Tabulated::new(n, np, settings.steps_per_period.max(1));
-    let (phi, dphi, h) = integrate(n, np, settings, |_, a, da| {
-        table.next_with_derivatives(system, a, da)
+    let (phi, dphi, h) = integrate(system, n, np, settings, |sys, psis, a, da| {
+        sys.fill_all_with_derivatives(psis, a, da)
     })?;
     Ok(MonodromySensitivity {
         phi,
@@ -317,29 +265,17 @@ pub fn monodromy_with_sensitivities<S: PeriodicSystemSensitivity + ?Sized>(
     })
 }
 
-/// Evaluate A (and ∂A/∂D) at ψ and check size and finiteness.
-fn eval<F>(
-    fill: &mut F,
-    psi: f64,
-    n: usize,
-    a: &mut DMatrix<f64>,
-    da: &mut [DMatrix<f64>],
-) -> Result<(), StabilityError>
-where
-    F: FnMut(f64, &mut DMatrix<f64>, &mut [DMatrix<f64>]),
-{
-    fill(psi, a, da);
-    for m in std::iter::once(&*a).chain(da.iter()) {
-        if m.nrows() != n || m.ncols() != n {
-            return Err(StabilityError::DimensionMismatch {
-                what: "A(psi) rows/cols filled by the periodic system",
-                expected: n,
-                found: if m.nrows() != n { m.nrows() } else { m.ncols() },
-            });
-        }
-        if !all_finite(m) {
-            return Err(StabilityError::NonFinite { psi });
-        }
+/// Check a filled stage matrix (or derivative): its size, and every entry finite.
+fn check(m: &DMatrix<f64>, n: usize, psi: f64) -> Result<(), StabilityError> {
+    if m.nrows() != n || m.ncols() != n {
+        return Err(StabilityError::DimensionMismatch {
+            what: "A(psi) rows/cols filled by the periodic system",
+            expected: n,
+            found: if m.nrows() != n { m.nrows() } else { m.ncols() },
+        });
+    }
+    if !all_finite(m) {
+        return Err(StabilityError::NonFinite { psi });
     }
     Ok(())
 }
@@ -427,15 +363,22 @@ fn stage(out: &mut DMatrix<f64>, a: &DMatrix<f64>, half: Option<usize>, y: &DMat
     out.rows_mut(n, n).gemm(1.0, &a.rows(n, n), y, 0.0);
 }
 
+/// Φ(2π) and dΦ/dD (`np` parameters) by RK4 over one period, the stage matrices from
+/// `fill(system, azimuths, A, ∂A/∂D)` in batches of [`TABLE_BATCH`]. Each batch is evaluated
+/// while the previous one is integrated ([`crate::parallel::join`]): the integration is
+/// sequential, the evaluations are spread over the pool by `fill`. The values are those of a
+/// step-by-step evaluation: the same stage matrices, the same RK4 operations in the same order.
 #[allow(clippy::type_complexity)]
-fn integrate<F>(
+fn integrate<S, F>(
+    system: &mut S,
     n: usize,
     np: usize,
     settings: &TransitionSettings,
-    mut fill: F,
+    fill: F,
 ) -> Result<(DMatrix<f64>, Vec<DMatrix<f64>>, f64), StabilityError>
 where
-    F: FnMut(f64, &mut DMatrix<f64>, &mut [DMatrix<f64>]),
+    S: Send + ?Sized,
+    F: Fn(&mut S, &[f64], &mut [DMatrix<f64>], &mut [Vec<DMatrix<f64>>]) + Sync,
 {
     if n == 0 {
         return Err(StabilityError::EmptySystem);
@@ -445,76 +388,252 @@ where
         return Err(StabilityError::InvalidSteps { steps });
     }
     let h = PERIOD / steps as f64;
-    let z = || DMatrix::<f64>::zeros(n, n);
-    let zs = || vec![DMatrix::<f64>::zeros(n, n); np];
+    let mut rk = Rk4::new(n, np, h);
+    let mut start = StageBatch::new(n, np, 1);
+    start.psis.push(0.0);
+    let (psis, a, da) = start.parts();
+    fill(system, psis, a, da);
+    rk.begin(
+        &start.a[0],
+        start.da.first().map_or(&[][..], |d| d.as_slice()),
+    )?;
 
-    let mut phi = DMatrix::<f64>::identity(n, n);
-    let mut s = zs();
-    // A and ∂A/∂D at ψ, ψ + h/2, ψ + h.
-    let (mut a0, mut ah, mut a1) = (z(), z(), z());
-    let (mut da0, mut dah, mut da1) = (zs(), zs(), zs());
-    // Stage slopes and stage states for Φ and each S_k.
-    let (mut k1, mut k2, mut k3, mut k4, mut y) = (z(), z(), z(), z(), z());
-    let (mut ks1, mut ks2, mut ks3, mut ks4, mut ys) = (zs(), zs(), zs(), zs(), z());
+    let per_batch = (TABLE_BATCH / 2).min(steps);
+    let mut current = StageBatch::new(n, np, 2 * per_batch);
+    let mut next = StageBatch::new(n, np, 2 * per_batch);
+    current.set_steps(0, per_batch, h);
+    let (psis, a, da) = current.parts();
+    fill(system, psis, a, da);
+    loop {
+        let done = current.first_step + current.steps();
+        let more = done < steps;
+        if more {
+            next.set_steps(done, steps.min(done + per_batch), h);
+        }
+        let (integrated, ()) = crate::parallel::join(
+            || rk.run(&current),
+            || {
+                if more {
+                    let (psis, a, da) = next.parts();
+                    fill(system, psis, a, da);
+                }
+            },
+        );
+        integrated?;
+        if !more {
+            break;
+        }
+        std::mem::swap(&mut current, &mut next);
+    }
+    Ok((rk.phi, rk.s, h))
+}
 
-    eval(&mut fill, 0.0, n, &mut a0, &mut da0)?;
-    let mut half0 = first_order_half(&a0);
-    for i in 0..steps {
+/// The RK4 recursion of the module docs for Φ and the S_k, one step at a time.
+struct Rk4 {
+    np: usize,
+    h: f64,
+    n: usize,
+    phi: DMatrix<f64>,
+    s: Vec<DMatrix<f64>>,
+    /// A and ∂A/∂D at the current step's start ψ_i, and its first-order half.
+    a0: DMatrix<f64>,
+    da0: Vec<DMatrix<f64>>,
+    half0: Option<usize>,
+    /// Stage slopes and stage states for Φ and each S_k.
+    k: [DMatrix<f64>; 4],
+    y: DMatrix<f64>,
+    ks: [Vec<DMatrix<f64>>; 4],
+    ys: DMatrix<f64>,
+}
+
+impl Rk4 {
+    fn new(n: usize, np: usize, h: f64) -> Self {
+        let z = || DMatrix::<f64>::zeros(n, n);
+        let zs = || vec![DMatrix::<f64>::zeros(n, n); np];
+        Self {
+            np,
+            h,
+            n,
+            phi: DMatrix::identity(n, n),
+            s: zs(),
+            a0: z(),
+            da0: zs(),
+            half0: None,
+            k: std::array::from_fn(|_| z()),
+            y: z(),
+            ks: std::array::from_fn(|_| zs()),
+            ys: z(),
+        }
+    }
+
+    /// A(0) and ∂A/∂D(0), checked.
+    fn begin(&mut self, a0: &DMatrix<f64>, da0: &[DMatrix<f64>]) -> Result<(), StabilityError> {
+        check(a0, self.n, 0.0)?;
+        self.a0.copy_from(a0);
+        for (dst, src) in self.da0.iter_mut().zip(da0) {
+            check(src, self.n, 0.0)?;
+            dst.copy_from(src);
+        }
+        self.half0 = first_order_half(&self.a0);
+        Ok(())
+    }
+
+    /// The steps of `batch`, in order.
+    fn run(&mut self, batch: &StageBatch) -> Result<(), StabilityError> {
+        let none: &[DMatrix<f64>] = &[];
+        for j in 0..batch.steps() {
+            let i = batch.first_step + j;
+            let (ah, a1) = (&batch.a[2 * j], &batch.a[2 * j + 1]);
+            let (dah, da1) = match batch.da.get(2 * j..2 * j + 2) {
+                Some([dh, d1]) => (dh.as_slice(), d1.as_slice()),
+                _ => (none, none),
+            };
+            self.step(i, ah, dah, a1, da1)?;
+        }
+        Ok(())
+    }
+
+    /// Step i from ψ_i = i·h with A(ψ_i + h/2), A(ψ_i + h) and their derivatives.
+    fn step(
+        &mut self,
+        i: usize,
+        ah: &DMatrix<f64>,
+        dah: &[DMatrix<f64>],
+        a1: &DMatrix<f64>,
+        da1: &[DMatrix<f64>],
+    ) -> Result<(), StabilityError> {
+        let (n, np, h) = (self.n, self.np, self.h);
         let psi = i as f64 * h;
-        eval(&mut fill, psi + 0.5 * h, n, &mut ah, &mut dah)?;
-        eval(&mut fill, psi + h, n, &mut a1, &mut da1)?;
-        let (halfh, half1) = (first_order_half(&ah), first_order_half(&a1));
-
+        check(ah, n, psi + 0.5 * h)?;
+        for d in dah.iter().take(np) {
+            check(d, n, psi + 0.5 * h)?;
+        }
+        check(a1, n, psi + h)?;
+        for d in da1.iter().take(np) {
+            check(d, n, psi + h)?;
+        }
+        let (halfh, half1) = (first_order_half(ah), first_order_half(a1));
+        let Self {
+            phi,
+            s,
+            a0,
+            da0,
+            half0,
+            k: [k1, k2, k3, k4],
+            y,
+            ks: [ks1, ks2, ks3, ks4],
+            ys,
+            ..
+        } = self;
         // Stage 1 at ψ.
-        stage(&mut k1, &a0, half0, &phi);
+        stage(k1, a0, *half0, phi);
         for k in 0..np {
-            stage(&mut ks1[k], &a0, half0, &s[k]);
-            ks1[k].gemm(1.0, &da0[k], &phi, 1.0);
+            stage(&mut ks1[k], a0, *half0, &s[k]);
+            ks1[k].gemm(1.0, &da0[k], phi, 1.0);
         }
         // Stage 2 at ψ + h/2 from Y2 = Φ + h/2 K1.
-        stage_state(&mut y, &phi, 0.5 * h, &k1);
-        stage(&mut k2, &ah, halfh, &y);
+        stage_state(y, phi, 0.5 * h, k1);
+        stage(k2, ah, halfh, y);
         for k in 0..np {
-            stage_state(&mut ys, &s[k], 0.5 * h, &ks1[k]);
-            stage(&mut ks2[k], &ah, halfh, &ys);
-            ks2[k].gemm(1.0, &dah[k], &y, 1.0);
+            stage_state(ys, &s[k], 0.5 * h, &ks1[k]);
+            stage(&mut ks2[k], ah, halfh, ys);
+            ks2[k].gemm(1.0, &dah[k], y, 1.0);
         }
         // Stage 3 at ψ + h/2 from Y3 = Φ + h/2 K2.
-        stage_state(&mut y, &phi, 0.5 * h, &k2);
-        stage(&mut k3, &ah, halfh, &y);
+        stage_state(y, phi, 0.5 * h, k2);
+        stage(k3, ah, halfh, y);
         for k in 0..np {
-            stage_state(&mut ys, &s[k], 0.5 * h, &ks2[k]);
-            stage(&mut ks3[k], &ah, halfh, &ys);
-            ks3[k].gemm(1.0, &dah[k], &y, 1.0);
+            stage_state(ys, &s[k], 0.5 * h, &ks2[k]);
+            stage(&mut ks3[k], ah, halfh, ys);
+            ks3[k].gemm(1.0, &dah[k], y, 1.0);
         }
         // Stage 4 at ψ + h from Y4 = Φ + h K3.
-        stage_state(&mut y, &phi, h, &k3);
-        stage(&mut k4, &a1, half1, &y);
+        stage_state(y, phi, h, k3);
+        stage(k4, a1, half1, y);
         for k in 0..np {
-            stage_state(&mut ys, &s[k], h, &ks3[k]);
-            stage(&mut ks4[k], &a1, half1, &ys);
-            ks4[k].gemm(1.0, &da1[k], &y, 1.0);
+            stage_state(ys, &s[k], h, &ks3[k]);
+            stage(&mut ks4[k], a1, half1, ys);
+            ks4[k].gemm(1.0, &da1[k], y, 1.0);
         }
         // Update.
         let w = h / 6.0;
-        rk4_update(&mut phi, w, [&k1, &k2, &k3, &k4]);
+        rk4_update(phi, w, [k1, k2, k3, k4]);
         for k in 0..np {
             rk4_update(&mut s[k], w, [&ks1[k], &ks2[k], &ks3[k], &ks4[k]]);
         }
-        if !all_finite(&phi) || !s.iter().all(all_finite) {
+        if !all_finite(phi) || !s.iter().all(all_finite) {
             return Err(StabilityError::NonFinite { psi: psi + h });
         }
         // A(ψ + h) is the next step's A(ψ).
-        std::mem::swap(&mut a0, &mut a1);
-        std::mem::swap(&mut da0, &mut da1);
-        half0 = half1;
+        a0.copy_from(a1);
+        for (dst, src) in da0.iter_mut().zip(da1) {
+            dst.copy_from(src);
+        }
+        *half0 = half1;
+        Ok(())
     }
-    Ok((phi, s, h))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A periodic 2-state system with a parameter d: the damped Mathieu-type
+    /// A(ψ; d) = [0, 1; −(1 + d cos ψ + 0.3 sin 2ψ), −0.1], and ∂A/∂d.
+    fn mathieu_like(psi: f64, d: f64, a: &mut DMatrix<f64>, da: &mut [DMatrix<f64>]) {
+        a.copy_from_slice(&[
+            0.0,
+            -(1.0 + d * psi.cos() + 0.3 * (2.0 * psi).sin()),
+            1.0,
+            -0.1,
+        ]);
+        if let Some(da) = da.first_mut() {
+            da.copy_from_slice(&[0.0, -psi.cos(), 0.0, 0.0]);
+        }
+    }
+
+    /// Plain classical RK4 of Φ̇ = AΦ, step by step with A evaluated at each stage time.
+    fn plain_rk4(steps: usize, d: f64) -> DMatrix<f64> {
+        let h = PERIOD / steps as f64;
+        let a = |psi: f64| {
+            let mut m = DMatrix::zeros(2, 2);
+            mathieu_like(psi, d, &mut m, &mut []);
+            m
+        };
+        let mut phi = DMatrix::<f64>::identity(2, 2);
+        for i in 0..steps {
+            let psi = i as f64 * h;
+            let k1 = a(psi) * &phi;
+            let k2 = a(psi + 0.5 * h) * (&phi + &k1 * (0.5 * h));
+            let k3 = a(psi + 0.5 * h) * (&phi + &k2 * (0.5 * h));
+            let k4 = a(psi + h) * (&phi + &k3 * h);
+            phi += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
+        }
+        phi
+    }
+
+    /// The batched, pipelined integration hands every stage matrix to the right stage: 300
+    /// steps are three batches (128, 128 and a partial 44). Reference: the plain step-by-step
+    /// RK4 above, to rounding (1e-13 relative); dΦ/dd against its central difference
+    /// (step 1e-5, truncation ≈ 1e-10).
+    #[test]
+    fn batched_integration_equals_plain_rk4_across_batches() {
+        let d = 0.4;
+        let settings = TransitionSettings::with_steps(300);
+        let mut sys = FnSystemSensitivity::new(2, 1, |psi, a, da| mathieu_like(psi, d, a, da));
+        let ms = monodromy_with_sensitivities(&mut sys, &settings).unwrap();
+        let reference = plain_rk4(300, d);
+        let diff = (&ms.phi - &reference).amax() / reference.amax();
+        assert!(diff < 1e-13, "Φ: {diff:e}");
+        let e = 1e-5;
+        let fd = (plain_rk4(300, d + e) - plain_rk4(300, d - e)) / (2.0 * e);
+        let ddiff = (&ms.dphi[0] - &fd).amax() / fd.amax();
+        assert!(ddiff < 1e-8, "dΦ/dd: {ddiff:e}");
+        let mut plain = FnSystem::new(2, |psi, a: &mut DMatrix<f64>| {
+            mathieu_like(psi, d, a, &mut [])
+        });
+        assert_eq!(monodromy(&mut plain, &settings).unwrap().phi, ms.phi);
+    }
 
     /// ẋ = c x: Φ(2π) = exp(2πc); RK4 error per period ≈ N·h⁵c⁵/120, i.e. < 1e-9 at
     /// c = −0.1, N = 360 (closed form).
