@@ -785,23 +785,29 @@ impl FetSolution {
 
     /// ∂R/∂D = Σ_e ∫_e Hᵀ ∂F/∂D dψ for a closure `df_dd(ψ, p, ṗ)` returning ∂F/∂D (n × n_d),
     /// evaluated along the converged response with the solver's quadrature.
-    pub fn residual_derivative<G>(&self, n_d: usize, mut df_dd: G) -> Result<DMatrix<f64>, FetError>
+    pub fn residual_derivative<G>(&self, n_d: usize, df_dd: G) -> Result<DMatrix<f64>, FetError>
     where
-        G: FnMut(f64, &DVector<f64>, &DVector<f64>) -> DMatrix<f64>,
+        G: Fn(f64, &DVector<f64>, &DVector<f64>) -> DMatrix<f64> + Sync + Send,
     {
         let n = self.dim;
         let nt = self.time_elements;
         let n_nodes = 4 * nt;
         let quad = ElementQuadrature::new(nt, self.gauss_points);
         let xi = self.xi();
+        let nq = quad.s.len();
+        // ∂F/∂D at every quadrature point, independent of each other: evaluated on the pool
+        // ([`crate::parallel`]) and accumulated below in element and point order.
+        let derivatives = crate::parallel::map(nt * nq, |k| {
+            let (e, q) = (k / nq, k % nq);
+            let psi = e as f64 * quad.dpsi + quad.s[q] * quad.dpsi;
+            let (p, pd) = interpolate(&xi, e, &quad.h[q], &quad.dh[q], n, n_nodes);
+            df_dd(psi, &p, &pd)
+        });
         let mut rd = DMatrix::zeros(n_nodes * n, n_d);
         for e in 0..nt {
-            let psi_e = e as f64 * quad.dpsi;
-            for q in 0..quad.s.len() {
-                let (h, dh, w) = (&quad.h[q], &quad.dh[q], quad.w[q]);
-                let psi = psi_e + quad.s[q] * quad.dpsi;
-                let (p, pd) = interpolate(&xi, e, h, dh, n, n_nodes);
-                let g = df_dd(psi, &p, &pd);
+            for q in 0..nq {
+                let (h, w) = (&quad.h[q], quad.w[q]);
+                let g = &derivatives[e * nq + q];
                 if g.shape() != (n, n_d) {
                     return Err(FetError::Dimension {
                         what: "dF/dD rows",
@@ -812,7 +818,7 @@ impl FetSolution {
                 for (j, hj) in h.iter().enumerate() {
                     let gj = global_node(e, j, n_nodes);
                     let mut blk = rd.view_mut((gj * n, 0), (n, n_d));
-                    blk += &g * (w * hj);
+                    blk += g * (w * hj);
                 }
             }
         }
@@ -827,7 +833,7 @@ impl FetSolution {
     /// columns are the n_d design variables.
     pub fn sensitivity<G>(&self, n_d: usize, df_dd: G) -> Result<DMatrix<f64>, FetError>
     where
-        G: FnMut(f64, &DVector<f64>, &DVector<f64>) -> DMatrix<f64>,
+        G: Fn(f64, &DVector<f64>, &DVector<f64>) -> DMatrix<f64> + Sync + Send,
     {
         if !self.jacobian_current {
             return Err(FetError::StaleJacobian);
