@@ -170,11 +170,6 @@ impl<T: Scalar> ModerateTensors<T> {
         })
     }
 
-    /// Number of modes.
-    pub fn modes(&self) -> usize {
-        self.n
-    }
-
     /// Adds the state-linear moderate-deflection tangents at (p, ṗ) and control pitch θ_c,
     /// given (sin θ_c, cos θ_c), to the column-major n × n `df_dp` and `df_dpdot`.
     pub fn add_tangent(

@@ -109,8 +109,10 @@ pub struct ModalModel<T: Scalar = f64> {
     /// K̄ as a function of the control pitch.
     pub stiffness: PitchInterpolant<T>,
     pub points: Vec<SpanPoint<T>>,
-    /// The span-summed moderate-deflection tangent tensors of the points
-    /// ([`ModerateTensors::build`]; `None` for the linear structure).
+    /// The span-summed moderate-deflection tangent tensors of the points: must be
+    /// [`ModerateTensors::build`] of `points` (`None` for the linear structure), since the
+    /// tangent-only force path ([`RotorSystem::force_tangent_into`]) takes those terms from
+    /// here.
     pub moderate_tensors: Option<ModerateTensors<T>>,
 }
 
@@ -839,10 +841,13 @@ impl<T: Scalar> RotorSystem<'_, T> {
     /// this skips what only F needs (K̄p, C̄ṗ, the centrifugal and propeller loads and their
     /// projection), computes sinψ and cosψ once per azimuth instead of twice per span point,
     /// forms only the field rows the strip loads read, multiplies the stacked output shapes
-    /// with [a_disp, a_rate] in one product instead of two, and allocates nothing. Otherwise
-    /// the operations are those of `force_generic` in the same order, so the tangents are the
-    /// same to the last bit (tests/force_tangent.rs compares them). Terms added to
-    /// `force_generic`'s tangents must be added here too.
+    /// with [a_disp, a_rate] in one product instead of two, and allocates nothing. The
+    /// moderate-deflection terms come from the model's span-summed tensors
+    /// ([`ModerateTensors`]) and the per-point p_x terms, the same sums as `force_generic`'s
+    /// per-point tangents in another order. Otherwise the operations are those of
+    /// `force_generic` in the same order: with the linear structure the tangents are the same
+    /// to the last bit, with the moderate-deflection terms to rounding (tests/force_tangent.rs
+    /// compares them). Terms added to `force_generic`'s tangents must be added here too.
     pub fn force_tangent_into(
         &self,
         psi: f64,
@@ -878,6 +883,9 @@ impl<T: Scalar> RotorSystem<'_, T> {
         } = out;
         let (a_disp, a_rate) = a.as_mut_slice().split_at_mut(n * rows);
         let tensors = self.model.moderate_tensors.as_ref();
+        // The buffers exist when some point has moderate-deflection data, and then the model
+        // must carry their tensors (`ModerateTensors::build` of its points).
+        debug_assert_eq!(moderate.is_some(), tensors.is_some());
         if let (Some(mt), Some(_)) = (moderate.as_mut(), tensors) {
             mt.out_shapes.copy_from(&self.out_shapes);
         }
