@@ -147,10 +147,9 @@ pub struct PointInput<'a, T: Scalar> {
 }
 
 /// out = A v for the column-major n × n matrix A, column by column (contiguous, vectorizable).
-fn mat_vec<T: Scalar>(a: &DMatrix<T>, v: &DVector<T>, out: &mut DVector<T>) {
-    let out = out.as_mut_slice();
+fn mat_vec<T: Scalar>(a: &DMatrix<T>, v: &[T], out: &mut [T]) {
     out.fill(T::zero());
-    for (col, &vj) in a.as_slice().chunks_exact(out.len()).zip(v.as_slice()) {
+    for (col, &vj) in a.as_slice().chunks_exact(out.len()).zip(v) {
         for (o, &aij) in out.iter_mut().zip(col) {
             *o += aij * vj;
         }
@@ -228,9 +227,13 @@ impl<T: Scalar> ModeratePoint<T> {
                 + on_w2 * col[row::W_XX]
                 + on_v2 * col[row::V_XX];
         }
-        mat_vec(&self.foreshortening, p, &mut ws.a_p);
+        mat_vec(&self.foreshortening, p.as_slice(), ws.a_p.as_mut_slice());
         if full {
-            mat_vec(&self.foreshortening, pdot, &mut ws.a_pdot);
+            mat_vec(
+                &self.foreshortening,
+                pdot.as_slice(),
+                ws.a_pdot.as_mut_slice(),
+            );
             let Workspace {
                 ka,
                 kb,
@@ -272,17 +275,7 @@ impl<T: Scalar> ModeratePoint<T> {
     /// out = A p (the foreshortening matrix times p), for the tangents of
     /// [`crate::response::moderate_tensor`].
     pub fn foreshortening_times(&self, p: &[T], out: &mut [T]) {
-        out.fill(T::zero());
-        for (col, &pj) in self
-            .foreshortening
-            .as_slice()
-            .chunks_exact(out.len())
-            .zip(p)
-        {
-            for (o, &aij) in out.iter_mut().zip(col) {
-                *o += aij * pj;
-            }
-        }
+        mat_vec(&self.foreshortening, p, out);
     }
 
     /// ΔU = φ h at the point (per unit length), for the energy checks.
