@@ -970,9 +970,9 @@ impl crate::stability::PeriodicSystem for LinearizedRotor<'_> {
     fn dim(&self) -> usize {
         2 * self.index.len()
     }
-    /// The stage matrices in contiguous chunks, one per thread ([`crate::parallel`]; the linear
-    /// algebra inside stays sequential), each chunk with its own buffers: every A(ψ_k) is the
-    /// one [`Self::fill`] gives, whichever thread computed it.
+    /// The stage matrices in contiguous chunks over the pool ([`crate::parallel::for_each_chunk`];
+    /// the linear algebra inside stays sequential), each chunk with its own buffers: every
+    /// A(ψ_k) is the one [`Self::fill`] gives, whichever thread computed it.
     fn fill_all(&mut self, psis: &[f64], out: &mut [DMatrix<f64>]) {
         let (system, response, index, mass_inv) =
             (&self.system, self.response, &self.index, &self.mass_inv);

@@ -276,10 +276,29 @@ fn check_force(ev: &ForceEval, n: usize) -> Result<(), FetError> {
     Ok(())
 }
 
-/// The force (and its tangents when asked) at every quadrature point of every element, in
-/// element-major order, evaluated in parallel ([`crate::parallel`]): the points are
-/// independent, and each value is the one a sequential loop would give, so the residual below
-/// does not depend on the thread count.
+/// `f(ψ, p, ṗ)` at every quadrature point of every element, in element-major order, with
+/// (p, ṗ) interpolated from ξ (n modes) and handed over by value, evaluated in parallel ([`crate::parallel`]): the points
+/// are independent, and each value is the one a sequential loop would give, so what the callers
+/// sum from them in this order does not depend on the thread count.
+fn at_quadrature_points<R: Send>(
+    xi: &DVector<f64>,
+    n: usize,
+    nt: usize,
+    quad: &ElementQuadrature,
+    f: impl Fn(f64, DVector<f64>, DVector<f64>) -> R + Sync + Send,
+) -> Vec<R> {
+    let n_nodes = 4 * nt;
+    let nq = quad.s.len();
+    crate::parallel::map(nt * nq, |k| {
+        let (e, q) = (k / nq, k % nq);
+        let psi = e as f64 * quad.dpsi + quad.s[q] * quad.dpsi;
+        let (p, pd) = interpolate(xi, e, &quad.h[q], &quad.dh[q], n, n_nodes);
+        f(psi, p, pd)
+    })
+}
+
+/// The force (and its tangents when asked) and ṗ at every quadrature point
+/// ([`at_quadrature_points`]).
 fn quadrature_forces<S: PeriodicSystem + ?Sized>(
     system: &S,
     xi: &DVector<f64>,
@@ -287,13 +306,7 @@ fn quadrature_forces<S: PeriodicSystem + ?Sized>(
     quad: &ElementQuadrature,
     with_jacobian: bool,
 ) -> Vec<(DVector<f64>, ForceEval)> {
-    let n = system.dim();
-    let n_nodes = 4 * nt;
-    let nq = quad.s.len();
-    crate::parallel::map(nt * nq, |k| {
-        let (e, q) = (k / nq, k % nq);
-        let psi = e as f64 * quad.dpsi + quad.s[q] * quad.dpsi;
-        let (p, pd) = interpolate(xi, e, &quad.h[q], &quad.dh[q], n, n_nodes);
+    at_quadrature_points(xi, system.dim(), nt, quad, |psi, p, pd| {
         // Forces with tangents only when the Jacobian is wanted.
         let ev = if with_jacobian {
             system.force(psi, &p, &pd)
@@ -795,14 +808,9 @@ impl FetSolution {
         let quad = ElementQuadrature::new(nt, self.gauss_points);
         let xi = self.xi();
         let nq = quad.s.len();
-        // ∂F/∂D at every quadrature point, independent of each other: evaluated on the pool
-        // ([`crate::parallel`]) and accumulated below in element and point order.
-        let derivatives = crate::parallel::map(nt * nq, |k| {
-            let (e, q) = (k / nq, k % nq);
-            let psi = e as f64 * quad.dpsi + quad.s[q] * quad.dpsi;
-            let (p, pd) = interpolate(&xi, e, &quad.h[q], &quad.dh[q], n, n_nodes);
-            df_dd(psi, &p, &pd)
-        });
+        // ∂F/∂D at every quadrature point, on the pool, accumulated below in element and point
+        // order.
+        let derivatives = at_quadrature_points(&xi, n, nt, &quad, |psi, p, pd| df_dd(psi, &p, &pd));
         let mut rd = DMatrix::zeros(n_nodes * n, n_d);
         for e in 0..nt {
             for q in 0..nq {
