@@ -269,6 +269,19 @@ pub fn circulatory_loads<T: DualNum<Primitive = f64> + Copy>(
     airfoil: &AirfoilSettings,
     consts: &AeroConstants,
 ) -> DFrameLoads<T> {
+    circulatory_loads_at(vel, theta, theta.sin_cos(), theta_dot, airfoil, consts)
+}
+
+/// [`circulatory_loads`] with (sin θ₁, cos θ₁) given (the same values), so that the section
+/// loads take them once for the circulatory and the noncirculatory parts.
+fn circulatory_loads_at<T: DualNum<Primitive = f64> + Copy>(
+    vel: &Velocities<T>,
+    theta: T,
+    sin_cos_theta: (T, T),
+    theta_dot: T,
+    airfoil: &AirfoilSettings,
+    consts: &AeroConstants,
+) -> DFrameLoads<T> {
     let z = T::from(0.0);
     let zero = DFrameLoads {
         fx: z,
@@ -308,7 +321,7 @@ pub fn circulatory_loads<T: DualNum<Primitive = f64> + Copy>(
     } else {
         consts.ac_offset
     };
-    let (st, ct) = theta.sin_cos();
+    let (st, ct) = sin_cos_theta;
     let normal = fz * ct - fy * st;
     let m = u2 * co.cm * (q * cbar) + normal * x_a;
     DFrameLoads { fx, fy, fz, m }
@@ -371,14 +384,23 @@ pub fn noncirculatory_loads<T: DualNum<Primitive = f64> + Copy>(
     airfoil: &AirfoilSettings,
     consts: &AeroConstants,
 ) -> DFrameLoads<T> {
-    noncirculatory_loads_at(kin, flight, flight.psi.sin_cos(), vel, airfoil, consts)
+    noncirculatory_loads_at(
+        kin,
+        flight,
+        flight.psi.sin_cos(),
+        kin.theta.sin_cos(),
+        vel,
+        airfoil,
+        consts,
+    )
 }
 
-/// [`noncirculatory_loads`] with (sinψ, cosψ) given.
+/// [`noncirculatory_loads`] with (sinψ, cosψ) and (sin θ₁, cos θ₁) given.
 fn noncirculatory_loads_at<T: DualNum<Primitive = f64> + Copy>(
     kin: &SectionKinematics<T>,
     flight: &FlightState<T>,
     sin_cos_psi: (T, T),
+    sin_cos_theta: (T, T),
     vel: &Velocities<T>,
     airfoil: &AirfoilSettings,
     consts: &AeroConstants,
@@ -389,7 +411,7 @@ fn noncirculatory_loads_at<T: DualNum<Primitive = f64> + Copy>(
     let ut_th = vel.ut * kin.theta_dot;
     let l_nc = (ut_th - up_dot + kin.theta_ddot_known * (0.25 * cbar)) * k_l;
     let m_nc = -(ut_th - up_dot * 0.5 + kin.theta_ddot_known * (3.0 / 16.0 * cbar)) * k_m;
-    let (st, ct) = kin.theta.sin_cos();
+    let (st, ct) = sin_cos_theta;
     DFrameLoads {
         fx: T::from(0.0),
         fy: -l_nc * st,
@@ -440,15 +462,17 @@ pub fn section_loads_at<T: DualNum<Primitive = f64> + Copy>(
     consts: &AeroConstants,
 ) -> SectionLoads<T> {
     let w_r = relative_wind(kin, flight, sin_cos_psi);
-    let vel = velocities_from(&w_r, &t_dr(kin.v_prime, kin.w_prime));
-    let mut d = circulatory_loads(&vel, kin.theta, kin.theta_dot, airfoil, consts);
+    let t = t_dr(kin.v_prime, kin.w_prime);
+    let vel = velocities_from(&w_r, &t);
+    // sin θ₁, cos θ₁ once for both parts (libm's sincos is a large part of a point's cost).
+    let sc_theta = kin.theta.sin_cos();
+    let mut d = circulatory_loads_at(&vel, kin.theta, sc_theta, kin.theta_dot, airfoil, consts);
     if airfoil.noncirculatory {
-        let nc = noncirculatory_loads_at(kin, flight, sin_cos_psi, &vel, airfoil, consts);
+        let nc = noncirculatory_loads_at(kin, flight, sin_cos_psi, sc_theta, &vel, airfoil, consts);
         d.fy += nc.fy;
         d.fz += nc.fz;
         d.m += nc.m;
     }
-    let t = t_dr(kin.v_prime, kin.w_prime);
     let f = [d.fx, d.fy, d.fz];
     let col = |j: usize| t[0][j] * f[0] + t[1][j] * f[1] + t[2][j] * f[2];
     SectionLoads {

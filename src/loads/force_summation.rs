@@ -20,7 +20,7 @@
 
 use super::hub::RootLoads;
 use crate::aero::strip::apparent_mass;
-use crate::response::rotor::{row, PointSample, RotorSystem};
+use crate::response::rotor::{field_rows, row, PointSample, RotorSystem};
 use crate::scalar::Scalar;
 use nalgebra::DVector;
 
@@ -74,10 +74,11 @@ pub fn root_loads_with_aero<T: Scalar>(
     let mut moment = [T::zero(); 3];
     for (pt, sample) in model.points.iter().zip(samples) {
         let (y, yd, a) = (&sample.y, &sample.ydot, &sample.aero);
-        let ydd = &pt.shapes * pddot;
         let (u, v, w, phi) = (y[row::U], y[row::V], y[row::W], y[row::PHI]);
         let (ud, vd) = (yd[row::U], yd[row::V]);
-        let (udd, vdd, wdd, phidd) = (ydd[row::U], ydd[row::V], ydd[row::W], ydd[row::PHI]);
+        // Only the four rows the summation reads (the values of those rows of S p̈).
+        let [udd, vdd, wdd, phidd] =
+            field_rows(&pt.shapes, pddot, [row::U, row::V, row::W, row::PHI]);
         // Aerodynamic loads including the apparent mass carried by M̄.
         let pz_aero = a[2] - (wdd * am.m_ww + phidd * am.m_wt);
         let q_aero = a[3] - (wdd * am.m_tw + phidd * am.m_tt);

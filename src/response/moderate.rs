@@ -324,10 +324,17 @@ impl<T: Scalar> ModeratePoint<T> {
         let lag = u_fs_dot * (-2.0 * m * w);
         let axial = u_fs * (m * w);
         let (h_w, phi_w) = (sc.h * w, sc.phi * w);
-        for i in 0..f.len() {
-            f[i] += -(h_w * sh[(row::PHI, i)]) - phi_w * ws.x[i] - tension * ws.a_p[i]
-                + lag * sh[(row::V, i)]
-                + axial * sh[(row::U, i)];
+        // Column by column of the field matrix (contiguous reads, no index checks).
+        for (((fi, col), &xi), &api) in f
+            .as_mut_slice()
+            .iter_mut()
+            .zip(sh.as_slice().chunks_exact(sh.nrows()))
+            .zip(ws.x.as_slice())
+            .zip(ws.a_p.as_slice())
+        {
+            *fi += -(h_w * col[row::PHI]) - phi_w * xi - tension * api
+                + lag * col[row::V]
+                + axial * col[row::U];
         }
     }
 

@@ -172,11 +172,38 @@ pub struct RotorSystem<'a, T: Scalar = f64> {
 /// (p_x, p_y, p_z, q_φ, without apparent mass) at one state.
 #[derive(Debug, Clone)]
 pub struct PointSample<T: Scalar = f64> {
-    pub y: DVector<T>,
-    pub ydot: DVector<T>,
+    pub y: [T; row::COUNT],
+    pub ydot: [T; row::COUNT],
     pub aero: [T; 4],
     /// The foreshortening u_fs and its rates (moderate-deflection model only).
     pub foreshortening: Option<Foreshortening<T>>,
+}
+
+/// The field values of a [`row::COUNT`]-long vector as an array (kept per sample without a
+/// heap allocation).
+fn field_array<T: Scalar>(y: &DVector<T>) -> [T; row::COUNT] {
+    std::array::from_fn(|r| y[r])
+}
+
+/// Rows `rows` of S v for a field matrix S (row::COUNT × n), with the sums of nalgebra's
+/// `mul_to` (the first column's term, then each further column's term added, in column order),
+/// so the values equal those rows of `S * v`; the other rows are not computed.
+pub fn field_rows<T: Scalar, const K: usize>(
+    shapes: &DMatrix<T>,
+    v: &DVector<T>,
+    rows: [usize; K],
+) -> [T; K] {
+    let mut cols = shapes.as_slice().chunks_exact(shapes.nrows()).zip(v.iter());
+    let Some((first, &v0)) = cols.next() else {
+        return [T::zero(); K];
+    };
+    let mut acc: [T; K] = std::array::from_fn(|k| first[rows[k]] * v0);
+    for (col, &vj) in cols {
+        for (a, &r) in acc.iter_mut().zip(&rows) {
+            *a = col[r] * vj + *a;
+        }
+    }
+    acc
 }
 
 /// Aerodynamic and total distributed loads at one point, frame R (nondimensional, §0.2).
@@ -320,24 +347,41 @@ impl<'a, T: Scalar> RotorSystem<'a, T> {
     /// −½ m Δk² sin2θ at the rigid pitch θ = θ_c + θ_b (its linear part in φ, −m Δk² cos2θ φ,
     /// is in K̄, §3.3, so φ is left out here).
     fn distributed(pt: &SpanPoint<T>, tc: T, aero: [T; 4]) -> [T; 4] {
-        let theta = tc + pt.builtin_pitch;
+        Self::distributed_with(pt, tc, (tc * 2.0).sin(), aero)
+    }
+
+    /// [`Self::distributed`] with sin 2θ_c given: a point without built-in pitch takes it
+    /// as its sin 2θ (the same value, one sine per azimuth instead of one per point).
+    fn distributed_with(pt: &SpanPoint<T>, tc: T, sin_2tc: T, aero: [T; 4]) -> [T; 4] {
+        let sin_2theta = if pt.builtin_pitch == 0.0 {
+            sin_2tc
+        } else {
+            ((tc + pt.builtin_pitch) * 2.0).sin()
+        };
         [
             aero[0] + pt.mass * pt.x,
             aero[1],
             aero[2],
-            aero[3] - (theta * 2.0).sin() * (0.5 * pt.mass * pt.km_diff),
+            aero[3] - sin_2theta * (0.5 * pt.mass * pt.km_diff),
         ]
     }
 
     /// f += w S_outᵀ l at one point: the distributed loads of [`Self::distributed`] from its
-    /// aerodynamic loads, projected on the modes.
-    fn add_point_force(f: &mut DVector<T>, pt: &SpanPoint<T>, tc: T, aero: [T; 4]) {
-        let loads = Self::distributed(pt, tc, aero);
-        for (o, &r_out) in OUT_ROWS.iter().enumerate() {
-            let s_out = pt.shapes.row(r_out);
-            for i in 0..f.len() {
-                f[i] += s_out[i] * loads[o] * pt.weight;
+    /// aerodynamic loads, projected on the modes. Column by column of the field matrix
+    /// (contiguous); each f_i takes its four terms in the output-row order, as row by row did.
+    fn add_point_force(f: &mut DVector<T>, pt: &SpanPoint<T>, tc: T, sin_2tc: T, aero: [T; 4]) {
+        let loads = Self::distributed_with(pt, tc, sin_2tc, aero);
+        let nrows = pt.shapes.nrows();
+        for (fi, col) in f
+            .as_mut_slice()
+            .iter_mut()
+            .zip(pt.shapes.as_slice().chunks_exact(nrows))
+        {
+            let mut acc = *fi;
+            for (&r_out, &l) in OUT_ROWS.iter().zip(&loads) {
+                acc += col[r_out] * l * pt.weight;
             }
+            *fi = acc;
         }
     }
 
@@ -370,6 +414,7 @@ impl<'a, T: Scalar> RotorSystem<'a, T> {
         let control = self.flight.control_pitch(psi);
         let (tc, _, _) = control;
         let tc_sc = tc.sin_cos();
+        let sin_2tc = (tc * 2.0).sin();
         let mut f = -(self.model.stiffness.value(tc) * p) - &self.model.coriolis * pdot;
         let mut ws = self.moderate_workspace();
         // sinψ, cosψ once for every point; the field values into two reused buffers, all rows
@@ -398,13 +443,13 @@ impl<'a, T: Scalar> RotorSystem<'a, T> {
             });
             if let Some(out) = samples.as_deref_mut() {
                 out.push(PointSample {
-                    y: y.clone(),
-                    ydot: ydot.clone(),
+                    y: field_array(&y),
+                    ydot: field_array(&ydot),
                     aero,
                     foreshortening,
                 });
             }
-            Self::add_point_force(&mut f, pt, tc, aero);
+            Self::add_point_force(&mut f, pt, tc, sin_2tc, aero);
         }
         f
     }
@@ -422,8 +467,8 @@ impl<'a, T: Scalar> RotorSystem<'a, T> {
         let aero = self.aero_loads(pt, psi, &y, &ydot);
         let foreshortening = pt.moderate.as_ref().map(|md| md.foreshortening_at(p, pdot));
         PointSample {
-            y,
-            ydot,
+            y: field_array(&y),
+            ydot: field_array(&ydot),
             aero,
             foreshortening,
         }
@@ -586,6 +631,7 @@ impl<T: Scalar> RotorSystem<'_, T> {
         let control = self.flight.control_pitch(psi);
         let (tc, _, _) = control;
         let tc_sc = tc.sin_cos();
+        let sin_2tc = (tc * 2.0).sin();
         let kbar = self.model.stiffness.value(tc);
         let mut f = -(&kbar * p) - &self.model.coriolis * pdot;
         let mut df_dp = -kbar;
@@ -612,7 +658,7 @@ impl<T: Scalar> RotorSystem<'_, T> {
                 &self.flight.aero,
             );
             let l = lt.loads;
-            Self::add_point_force(&mut f, pt, tc, [l.px, l.py, l.pz, l.q_phi]);
+            Self::add_point_force(&mut f, pt, tc, sin_2tc, [l.px, l.py, l.pz, l.q_phi]);
             // The weighted gradients over the field rows, input-major so that the four outputs
             // of one input form a contiguous (vectorizable) block; the loads do not depend on w
             // itself (only on its slope and rate), so that input is left out.
