@@ -6,8 +6,9 @@
 //! gives its exact directional derivative. Iterative solvers are never differentiated through
 //! (rule 2 of §9.5): the derivatives of converged states come from the implicit-function theorem.
 
+use nalgebra::SVector;
 use nalgebra::{ClosedAddAssign, ClosedMulAssign, ClosedSubAssign, DMatrix, DVector};
-use num_dual::{Dual64, DualNum};
+use num_dual::{Derivative, Dual64, DualNum, DualSVec64};
 
 /// A real scalar with an optional first-order tangent.
 pub trait Scalar:
@@ -67,6 +68,45 @@ impl Scalar for Dual64 {
         c_eps.gemm(1.0, &a_eps, &b_re, 1.0);
         *c = c_re.zip_map(&c_eps, Dual64::new);
     }
+}
+
+/// N directional derivatives at once: the value is computed once, the N tangents beside it;
+/// a quantity that depends on none of the directions carries no tangent at all (`None` in
+/// num-dual's [`Derivative`]), so its arithmetic costs what f64's does. The sensitivities use it
+/// for the six trim unknowns, whose directions leave the modal model unchanged
+/// ([`crate::sensitivity::response`]). As a [`Scalar`], `lift` puts the slope on the first
+/// direction and `slope` reads that one.
+impl<const N: usize> Scalar for DualSVec64<N> {
+    #[inline]
+    fn lift(value: f64, slope: f64) -> Self {
+        if slope == 0.0 {
+            DualSVec64::from_re(value)
+        } else {
+            let mut eps = SVector::<f64, N>::zeros();
+            eps[0] = slope;
+            DualSVec64::new(value, Derivative::some(eps))
+        }
+    }
+    #[inline]
+    fn slope(&self) -> f64 {
+        self.eps.0.as_ref().map_or(0.0, |e| e[0])
+    }
+    fn gemm_acc(c: &mut DMatrix<Self>, a: &DMatrix<Self>, b: &DMatrix<Self>) {
+        c.gemm(Self::from_re(1.0), a, b, Self::from_re(1.0));
+    }
+}
+
+/// The N tangents of a [`DualSVec64`] (zeros when it has none).
+pub fn tangents_of<const N: usize>(v: &DualSVec64<N>) -> [f64; N] {
+    match &v.eps.0 {
+        Some(e) => std::array::from_fn(|i| e[i]),
+        None => [0.0; N],
+    }
+}
+
+/// `value + Σ_i ε_i slopes[i]` (the value with one tangent per direction).
+pub fn with_tangents<const N: usize>(value: f64, slopes: [f64; N]) -> DualSVec64<N> {
+    DualSVec64::new(value, Derivative::some(SVector::from(slopes)))
 }
 
 /// `value + ε·slope` entry by entry (the slope may be absent: zero tangent).

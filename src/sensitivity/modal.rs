@@ -27,7 +27,7 @@ use crate::blade::{mode_tangents, BladeModel};
 use crate::response::moderate::ModeratePoint;
 use crate::response::moderate_tensor::ModerateTensors;
 use crate::response::rotor::{ModalModel, SpanPoint};
-use crate::scalar::lift_matrix;
+use crate::scalar::{lift_matrix, Scalar};
 use nalgebra::{DMatrix, Matrix6};
 use num_dual::Dual64;
 
@@ -134,6 +134,11 @@ impl ModalTangent {
     /// The model with every design-dependent matrix carrying this tangent as its ε part
     /// (`None`: the model itself, with zero tangents).
     pub fn lift(model: &ModalModel, tangent: Option<&ModalTangent>) -> ModalModel<Dual64> {
+        Self::lift_as(model, tangent)
+    }
+
+    /// [`Self::lift`] in any [`Scalar`] (its `lift` places the tangent).
+    pub fn lift_as<T: Scalar>(model: &ModalModel, tangent: Option<&ModalTangent>) -> ModalModel<T> {
         let mut lifted = ModalModel {
             labels: model.labels.clone(),
             frequencies: model.frequencies.clone(),
@@ -165,7 +170,7 @@ impl ModalTangent {
                                 dmd.map(|d| &d.moment_shapes),
                             ),
                             bending: std::array::from_fn(|i| {
-                                Dual64::new(md.bending[i], dmd.map_or(0.0, |d| d.bending[i]))
+                                T::lift(md.bending[i], dmd.map_or(0.0, |d| d.bending[i]))
                             }),
                             foreshortening: lift_matrix(
                                 &md.foreshortening,

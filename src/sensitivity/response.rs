@@ -26,12 +26,12 @@ use crate::analysis::{
 };
 use crate::loads::force_summation::root_loads_with_aero;
 use crate::loads::hub::{hub_harmonics, RootLoads};
-use crate::response::fet::{residual, residual_generic, FetError};
+use crate::response::fet::{residual, residual_generic, FetError, FetSolution};
 use crate::response::fet_factor::FetFactor;
 use crate::response::rotor::{ModalModel, RotorSystem};
-use crate::scalar::{cholesky_solve, lift_vector};
+use crate::scalar::{cholesky_solve, lift_vector, tangents_of, with_tangents, Scalar};
 use nalgebra::{DMatrix, DVector};
-use num_dual::Dual64;
+use num_dual::{Dual64, DualSVec64};
 use std::sync::Arc;
 
 /// Number of trim unknowns x = (θ₀, θ_1c, θ_1s, α_s, φ_s, λ).
@@ -71,6 +71,9 @@ pub struct TrimmedTangent {
     /// dJ/dD (Eq. 3).
     pub objective: f64,
 }
+
+/// Root force and moment [x, y, z] at one azimuth sample, frame R.
+type ForceMoment<T> = ([T; 3], [T; 3]);
 
 /// (exact trim Jacobian S, response tangent dξ/dx, per-design-direction tangents).
 pub type DesignTangents = (DMatrix<f64>, DMatrix<f64>, Vec<TrimmedTangent>);
@@ -143,6 +146,59 @@ impl<'a> TrimmedState<'a> {
         Ok(r.map(|v| v.eps))
     }
 
+    /// The root loads at every azimuth sample of the converged response lifted by `lift`
+    /// (ψ, p, ṗ ↦ the state in T), with p̈ = M̄⁻¹F: force summation in the scalar of `system`.
+    /// The samples are independent: in parallel ([`crate::parallel`]), collected in order; the
+    /// force summation reuses the strip loads of F, as `analysis::hub_loads_of` does.
+    fn sampled_root_loads<T: Scalar + Send + Sync>(
+        &self,
+        system: &RotorSystem<'_, T>,
+        lift: impl Fn(f64, &DVector<f64>, &DVector<f64>) -> (DVector<T>, DVector<T>) + Sync,
+    ) -> Result<Vec<ForceMoment<T>>, AnalysisError> {
+        let response = &self.trimmed.response;
+        let n = self.case.settings.azimuth_samples;
+        crate::parallel::map(n, |j| {
+            let psi = 2.0 * std::f64::consts::PI * j as f64 / n as f64;
+            let (p, pd) = response.state(psi);
+            let (p, pd) = lift(psi, &p, &pd);
+            let (f, samples) = system.force_value_with_aero(psi, &p, &pd);
+            let f = DMatrix::from_column_slice(f.len(), 1, f.as_slice());
+            let pdd = cholesky_solve(system.mass_matrix(), &f).ok_or(AnalysisError::Response(
+                FetError::SingularJacobian { iteration: 0 },
+            ))?;
+            let pdd = DVector::from_column_slice(pdd.as_slice());
+            Ok(root_loads_with_aero(
+                system,
+                psi,
+                &pdd,
+                &samples,
+                self.case.blade.root_offset(),
+            ))
+        })
+        .into_iter()
+        .collect()
+    }
+
+    /// δH and δr from the root loads' tangents `eps` along a direction whose trim-unknown part
+    /// is `dx`. The hub transformation and the harmonics are linear: they apply to the tangents;
+    /// the values are the converged solution's own hub loads.
+    fn hub_tangent_from(
+        &self,
+        eps: &[RootLoads],
+        dx: &[f64; TRIM_UNKNOWNS],
+    ) -> Result<HubTangent, AnalysisError> {
+        let d = hub_harmonics(eps, self.case.n_blades)?;
+        let (h, dh) = (self.trimmed.hub.steady.to_array(), d.steady.to_array());
+        let steady: [Dual64; 6] = std::array::from_fn(|i| Dual64::new(h[i], dh[i]));
+        let r = trim_residual_of(self.case, &self.lifted_unknowns(dx), &steady);
+        Ok(HubTangent {
+            steady: d.steady.to_array(),
+            cos: d.cos.to_array(),
+            sin: d.sin.to_array(),
+            trim_residual: std::array::from_fn(|i| r[i].eps),
+        })
+    }
+
     /// δH and δr along (dξ, dx, model tangent): force summation over the azimuth samples in
     /// dual numbers, p̈ = M̄⁻¹F included.
     fn hub_tangent(
@@ -151,47 +207,73 @@ impl<'a> TrimmedState<'a> {
         dx: &[f64; TRIM_UNKNOWNS],
         dxi: &DVector<f64>,
     ) -> Result<HubTangent, AnalysisError> {
-        let xd = self.lifted_unknowns(dx);
-        let flight = flight_condition(self.case, &xd);
+        let flight = flight_condition(self.case, &self.lifted_unknowns(dx));
         let system = RotorSystem::new(model, &flight);
-        let response = &self.trimmed.response;
-        let tangent = response.with_nodes(dxi);
-        let n = self.case.settings.azimuth_samples;
-        // The samples are independent: in parallel ([`crate::parallel`]), collected in order;
-        // the force summation reuses the strip loads of F, as `analysis::hub_loads_of` does.
-        let eps = crate::parallel::map(n, |j| {
-            let psi = 2.0 * std::f64::consts::PI * j as f64 / n as f64;
-            let (p, pd) = response.state(psi);
+        let tangent = self.trimmed.response.with_nodes(dxi);
+        let loads = self.sampled_root_loads(&system, |psi, p, pd| {
             let (dp, dpd) = tangent.state(psi);
-            let p = lift_vector::<Dual64>(&p, Some(&dp));
-            let pd = lift_vector::<Dual64>(&pd, Some(&dpd));
-            let (f, samples) = system.force_value_with_aero(psi, &p, &pd);
-            let f = DMatrix::from_column_slice(f.len(), 1, f.as_slice());
-            let pdd = cholesky_solve(system.mass_matrix(), &f).ok_or(AnalysisError::Response(
-                FetError::SingularJacobian { iteration: 0 },
-            ))?;
-            let pdd = DVector::from_column_slice(pdd.as_slice());
-            let (force, moment) =
-                root_loads_with_aero(&system, psi, &pdd, &samples, self.case.blade.root_offset());
-            Ok(RootLoads {
+            (
+                lift_vector::<Dual64>(p, Some(&dp)),
+                lift_vector::<Dual64>(pd, Some(&dpd)),
+            )
+        })?;
+        let eps: Vec<RootLoads> = loads
+            .iter()
+            .map(|(force, moment)| RootLoads {
                 force: force.map(|v| v.eps),
                 moment: moment.map(|v| v.eps),
             })
-        })
-        .into_iter()
-        .collect::<Result<Vec<_>, AnalysisError>>()?;
-        // The hub transformation and the harmonics are linear: apply them to the ε parts. The
-        // real parts are the converged solution's own hub loads.
-        let d = hub_harmonics(&eps, self.case.n_blades)?;
-        let (h, dh) = (self.trimmed.hub.steady.to_array(), d.steady.to_array());
-        let steady: [Dual64; 6] = std::array::from_fn(|i| Dual64::new(h[i], dh[i]));
-        let r = trim_residual_of(self.case, &xd, &steady);
-        Ok(HubTangent {
-            steady: d.steady.to_array(),
-            cos: d.cos.to_array(),
-            sin: d.sin.to_array(),
-            trim_residual: std::array::from_fn(|i| r[i].eps),
-        })
+            .collect();
+        self.hub_tangent_from(&eps, dx)
+    }
+
+    /// δH and δr along the six trim directions (dξ_i, e_i) at once: one force summation in
+    /// [`DualSVec64`] with a tangent per direction instead of six in [`Dual64`]. The modal
+    /// model does not depend on these directions, so it carries no tangents and its
+    /// arithmetic costs what f64's does; the values are computed once instead of six times.
+    fn trim_hub_tangents(
+        &self,
+        dxi: &[DVector<f64>; TRIM_UNKNOWNS],
+    ) -> Result<[HubTangent; TRIM_UNKNOWNS], AnalysisError> {
+        type D6 = DualSVec64<TRIM_UNKNOWNS>;
+        let model = ModalTangent::lift_as::<D6>(self.model, None);
+        let x: Vec<D6> = (0..TRIM_UNKNOWNS)
+            .map(|i| D6::from_re(self.x[i]).derivative(i))
+            .collect();
+        let flight = flight_condition(self.case, &x);
+        let system = RotorSystem::new(&model, &flight);
+        let response = &self.trimmed.response;
+        let tangents: Vec<FetSolution> = dxi.iter().map(|d| response.with_nodes(d)).collect();
+        let loads = self.sampled_root_loads(&system, |psi, p, pd| {
+            let states: Vec<_> = tangents.iter().map(|t| t.state(psi)).collect();
+            // Entry j of the state with the j-th entries of the six tangents as its ε parts.
+            let lifted = |v: &DVector<f64>, slope: &dyn Fn(usize, usize) -> f64| {
+                DVector::from_fn(v.len(), |j, _| {
+                    with_tangents(v[j], std::array::from_fn(|i| slope(i, j)))
+                })
+            };
+            (
+                lifted(p, &|i, j| states[i].0[j]),
+                lifted(pd, &|i, j| states[i].1[j]),
+            )
+        })?;
+        let per_direction = |i: usize| -> Vec<RootLoads> {
+            loads
+                .iter()
+                .map(|(force, moment)| RootLoads {
+                    force: force.map(|v| tangents_of(&v)[i]),
+                    moment: moment.map(|v| tangents_of(&v)[i]),
+                })
+                .collect()
+        };
+        let mut out = Vec::with_capacity(TRIM_UNKNOWNS);
+        for i in 0..TRIM_UNKNOWNS {
+            let mut dx = [0.0; TRIM_UNKNOWNS];
+            dx[i] = 1.0;
+            out.push(self.hub_tangent_from(&per_direction(i), &dx)?);
+        }
+        out.try_into()
+            .map_err(|_| AnalysisError::Response(FetError::SingularJacobian { iteration: 0 }))
     }
 
     /// (w_v, δH_v) for one direction: the response change at fixed trim unknowns and the hub
@@ -215,27 +297,27 @@ impl<'a> TrimmedState<'a> {
     pub fn trim_directions(
         &self,
     ) -> Result<(DMatrix<f64>, Vec<(DVector<f64>, HubTangent)>), AnalysisError> {
-        let base = ModalTangent::lift(self.model, None);
         // ∂R/∂x for all six unknowns in one closed-form pass (the controls enter the strip loads
         // like the elastic twist, the inflow like ẇ) instead of six dual-number residuals.
         let dr_dx = fet_control_derivative(self.case, self.model, &self.x, &self.xi)?;
         let singular = || AnalysisError::Response(FetError::SingularJacobian { iteration: 0 });
-        let mut jx = DMatrix::zeros(TRIM_UNKNOWNS, TRIM_UNKNOWNS);
-        let mut dirs = Vec::with_capacity(TRIM_UNKNOWNS);
+        let mut ws = Vec::with_capacity(TRIM_UNKNOWNS);
         for i in 0..TRIM_UNKNOWNS {
-            let mut dx = [0.0; TRIM_UNKNOWNS];
-            dx[i] = 1.0;
             let w = self
                 .jacobian
                 .solve(&(-dr_dx.column(i).into_owned()))
                 .ok_or_else(singular)?;
-            let hub = self.hub_tangent(&base, &dx, &w)?;
+            ws.push(w);
+        }
+        let ws: [DVector<f64>; TRIM_UNKNOWNS] = ws.try_into().map_err(|_| singular())?;
+        let hubs = self.trim_hub_tangents(&ws)?;
+        let mut jx = DMatrix::zeros(TRIM_UNKNOWNS, TRIM_UNKNOWNS);
+        for (i, hub) in hubs.iter().enumerate() {
             for (r, v) in hub.trim_residual.iter().enumerate() {
                 jx[(r, i)] = *v;
             }
-            dirs.push((w, hub));
         }
-        Ok((jx, dirs))
+        Ok((jx, ws.into_iter().zip(hubs).collect()))
     }
 
     /// The exact trim Jacobian, the response tangent dξ/dx at fixed design (columns per trim
