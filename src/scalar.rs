@@ -218,4 +218,31 @@ mod tests {
         let not_pd = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 1.0]);
         assert!(cholesky_solve::<f64>(&not_pd, &DMatrix::identity(2, 2)).is_none());
     }
+
+    /// Several directions at once give what one Dual64 evaluation per direction gives: for
+    /// f(x, y) = x² sin y at (1.3, 0.4) along (1, 0), (0, 1) and (0.5, −2) the tangents are the
+    /// closed-form directional derivatives (2x sin y, x² cos y, and their combination), to
+    /// 1e-15; a quantity without tangents keeps none, and `lift`/`slope` act on direction 0.
+    #[test]
+    fn vector_duals_carry_one_tangent_per_direction() {
+        let (x0, y0) = (1.3f64, 0.4f64);
+        let x = with_tangents::<3>(x0, [1.0, 0.0, 0.5]);
+        let y = with_tangents::<3>(y0, [0.0, 1.0, -2.0]);
+        let c = DualSVec64::<3>::lift(2.0, 0.0);
+        let f = x * x * y.sin() * c;
+        let (fx, fy) = (2.0 * x0 * y0.sin() * 2.0, x0 * x0 * y0.cos() * 2.0);
+        let t = tangents_of(&f);
+        let expect = [fx, fy, 0.5 * fx - 2.0 * fy];
+        for (a, b) in t.iter().zip(expect) {
+            assert!((a - b).abs() < 1e-15, "{t:?} vs {expect:?}");
+        }
+        assert_eq!(f.re, x0 * x0 * y0.sin() * 2.0);
+        assert!(c.eps.0.is_none());
+        assert_eq!(tangents_of(&c), [0.0; 3]);
+        assert_eq!(DualSVec64::<3>::lift(1.0, 0.25).slope(), 0.25);
+        assert_eq!(
+            tangents_of(&DualSVec64::<3>::lift(1.0, 0.25)),
+            [0.25, 0.0, 0.0]
+        );
+    }
 }
