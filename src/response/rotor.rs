@@ -169,7 +169,9 @@ pub struct RotorSystem<'a, T: Scalar = f64> {
 }
 
 /// One span point's field values y = S p, rates ẏ = S ṗ (rows of [`row`]) and aerodynamic loads
-/// (p_x, p_y, p_z, q_φ, without apparent mass) at one state.
+/// (p_x, p_y, p_z, q_φ, without apparent mass) at one state. Only the rows the strip loads read
+/// are filled (u, v, v′, w, w′, φ of y; u, v, w, w′, φ of ẏ: all the force summation needs);
+/// the others are zero.
 #[derive(Debug, Clone)]
 pub struct PointSample<T: Scalar = f64> {
     pub y: [T; row::COUNT],
@@ -417,19 +419,14 @@ impl<'a, T: Scalar> RotorSystem<'a, T> {
         let sin_2tc = (tc * 2.0).sin();
         let mut f = -(self.model.stiffness.value(tc) * p) - &self.model.coriolis * pdot;
         let mut ws = self.moderate_workspace();
-        // sinψ, cosψ once for every point; the field values into two reused buffers, all rows
-        // (`mul_to`) when the samples keep them for the force summation, else only the rows the
-        // strip loads read (`field_values`, the same sums).
+        // sinψ, cosψ once for every point; into two reused buffers only the field rows the
+        // strip loads read (`field_values`: the values of those rows of S p, S ṗ), which include
+        // every row the force summation reads; the other rows stay zero.
         let sc = psi.sin_cos();
         let sc_t = T::from(psi).sin_cos();
         let (mut y, mut ydot) = (DVector::zeros(row::COUNT), DVector::zeros(row::COUNT));
         for pt in &self.model.points {
-            if samples.is_some() {
-                pt.shapes.mul_to(p, &mut y);
-                pt.shapes.mul_to(pdot, &mut ydot);
-            } else {
-                Self::field_values(&pt.shapes, p, pdot, &mut y, &mut ydot);
-            }
+            Self::field_values(&pt.shapes, p, pdot, &mut y, &mut ydot);
             let kin = self.kinematics_as(pt, control, &y, &ydot, |v, _| v, |v| v);
             let flight = self.flight_state_at(pt.x, psi, sc);
             let l = section_loads_at(&kin, &flight, sc_t, &self.flight.airfoil, &self.flight.aero);
@@ -463,7 +460,8 @@ impl<'a, T: Scalar> RotorSystem<'a, T> {
         p: &DVector<T>,
         pdot: &DVector<T>,
     ) -> PointSample<T> {
-        let (y, ydot) = (&pt.shapes * p, &pt.shapes * pdot);
+        let (mut y, mut ydot) = (DVector::zeros(row::COUNT), DVector::zeros(row::COUNT));
+        Self::field_values(&pt.shapes, p, pdot, &mut y, &mut ydot);
         let aero = self.aero_loads(pt, psi, &y, &ydot);
         let foreshortening = pt.moderate.as_ref().map(|md| md.foreshortening_at(p, pdot));
         PointSample {
