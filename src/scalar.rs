@@ -3,11 +3,12 @@
 //! `f64` for the solves, [`Dual64`] for one directional derivative at a converged solution: the
 //! ε part carries d/dD of every model quantity (modal matrices, shapes, controls, inflow, state)
 //! along one direction, so a single evaluation of the residual or of the hub loads in `Dual64`
-//! gives its exact directional derivative. Iterative solvers are never differentiated through
-//! (rule 2 of §9.5): the derivatives of converged states come from the implicit-function theorem.
+//! gives its exact directional derivative; [`DualSVec64`] carries N directions in one evaluation
+//! (the six trim unknowns of the sensitivities). Iterative solvers are never differentiated
+//! through (rule 2 of §9.5): the derivatives of converged states come from the implicit-function
+//! theorem.
 
-use nalgebra::SVector;
-use nalgebra::{ClosedAddAssign, ClosedMulAssign, ClosedSubAssign, DMatrix, DVector};
+use nalgebra::{ClosedAddAssign, ClosedMulAssign, ClosedSubAssign, DMatrix, DVector, SVector};
 use num_dual::{Derivative, Dual64, DualNum, DualSVec64};
 
 /// A real scalar with an optional first-order tangent.

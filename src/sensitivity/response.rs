@@ -234,7 +234,7 @@ impl<'a> TrimmedState<'a> {
     fn trim_hub_tangents(
         &self,
         dxi: &[DVector<f64>; TRIM_UNKNOWNS],
-    ) -> Result<[HubTangent; TRIM_UNKNOWNS], AnalysisError> {
+    ) -> Result<Vec<HubTangent>, AnalysisError> {
         type D6 = DualSVec64<TRIM_UNKNOWNS>;
         let model = ModalTangent::lift_as::<D6>(self.model, None);
         let x: Vec<D6> = (0..TRIM_UNKNOWNS)
@@ -266,14 +266,13 @@ impl<'a> TrimmedState<'a> {
                 })
                 .collect()
         };
-        let mut out = Vec::with_capacity(TRIM_UNKNOWNS);
-        for i in 0..TRIM_UNKNOWNS {
-            let mut dx = [0.0; TRIM_UNKNOWNS];
-            dx[i] = 1.0;
-            out.push(self.hub_tangent_from(&per_direction(i), &dx)?);
-        }
-        out.try_into()
-            .map_err(|_| AnalysisError::Response(FetError::SingularJacobian { iteration: 0 }))
+        (0..TRIM_UNKNOWNS)
+            .map(|i| {
+                let mut dx = [0.0; TRIM_UNKNOWNS];
+                dx[i] = 1.0;
+                self.hub_tangent_from(&per_direction(i), &dx)
+            })
+            .collect()
     }
 
     /// (w_v, δH_v) for one direction: the response change at fixed trim unknowns and the hub
@@ -301,15 +300,13 @@ impl<'a> TrimmedState<'a> {
         // like the elastic twist, the inflow like ẇ) instead of six dual-number residuals.
         let dr_dx = fet_control_derivative(self.case, self.model, &self.x, &self.xi)?;
         let singular = || AnalysisError::Response(FetError::SingularJacobian { iteration: 0 });
-        let mut ws = Vec::with_capacity(TRIM_UNKNOWNS);
-        for i in 0..TRIM_UNKNOWNS {
-            let w = self
+        let mut ws: [DVector<f64>; TRIM_UNKNOWNS] = std::array::from_fn(|_| DVector::zeros(0));
+        for (i, w) in ws.iter_mut().enumerate() {
+            *w = self
                 .jacobian
                 .solve(&(-dr_dx.column(i).into_owned()))
                 .ok_or_else(singular)?;
-            ws.push(w);
         }
-        let ws: [DVector<f64>; TRIM_UNKNOWNS] = ws.try_into().map_err(|_| singular())?;
         let hubs = self.trim_hub_tangents(&ws)?;
         let mut jx = DMatrix::zeros(TRIM_UNKNOWNS, TRIM_UNKNOWNS);
         for (i, hub) in hubs.iter().enumerate() {
