@@ -59,15 +59,46 @@ impl Scalar for Dual64 {
     fn slope(&self) -> f64 {
         self.eps
     }
+    /// The three f64 products run on the dual matrices' own storage: a column-major matrix of
+    /// [`Dual64`] is, as f64s, its value parts at even and its tangent parts at odd offsets, so
+    /// the value (tangent) matrix is the f64 matrix with row stride 2 and column stride 2·nrows
+    /// starting at offset 0 (1), which matrixmultiply's strided kernel takes directly: no copies
+    /// of the parts, no allocations.
     fn gemm_acc(c: &mut DMatrix<Self>, a: &DMatrix<Self>, b: &DMatrix<Self>) {
-        let (a_re, a_eps) = (a.map(|v| v.re), a.map(|v| v.eps));
-        let (b_re, b_eps) = (b.map(|v| v.re), b.map(|v| v.eps));
-        let mut c_re = c.map(|v| v.re);
-        let mut c_eps = c.map(|v| v.eps);
-        c_re.gemm(1.0, &a_re, &b_re, 1.0);
-        c_eps.gemm(1.0, &a_re, &b_eps, 1.0);
-        c_eps.gemm(1.0, &a_eps, &b_re, 1.0);
-        *c = c_re.zip_map(&c_eps, Dual64::new);
+        // The layout the strides rely on, checked at compile time.
+        const _: () = assert!(
+            std::mem::size_of::<Dual64>() == 16
+                && std::mem::offset_of!(Dual64, re) == 0
+                && std::mem::offset_of!(Dual64, eps) == 8
+        );
+        let (m, k) = a.shape();
+        let n = b.ncols();
+        assert!(
+            b.nrows() == k && c.shape() == (m, n),
+            "gemm_acc: dimension mismatch"
+        );
+        if m == 0 || n == 0 || k == 0 {
+            return;
+        }
+        let (ap, bp) = (a.as_ptr() as *const f64, b.as_ptr() as *const f64);
+        let cp = c.as_mut_ptr() as *mut f64;
+        let stride = |rows: usize| (2isize, 2 * rows as isize);
+        let ((rsa, csa), (rsb, csb), (rsc, csc)) = (stride(m), stride(k), stride(m));
+        // SAFETY: the pointers cover the matrices' m·k, k·n and m·n Dual64 entries (2 f64 each,
+        // layout asserted above); every strided index stays inside them; c is borrowed mutably,
+        // so it aliases neither a nor b, and its strides address distinct f64s.
+        unsafe {
+            // value: C.re += A.re B.re
+            matrixmultiply::dgemm(m, k, n, 1.0, ap, rsa, csa, bp, rsb, csb, 1.0, cp, rsc, csc);
+            // tangent: C.eps += A.re B.eps + A.eps B.re
+            let (ape, bpe, cpe) = (ap.add(1), bp.add(1), cp.add(1));
+            matrixmultiply::dgemm(
+                m, k, n, 1.0, ap, rsa, csa, bpe, rsb, csb, 1.0, cpe, rsc, csc,
+            );
+            matrixmultiply::dgemm(
+                m, k, n, 1.0, ape, rsa, csa, bp, rsb, csb, 1.0, cpe, rsc, csc,
+            );
+        }
     }
 }
 
@@ -179,24 +210,32 @@ pub fn cholesky_solve<T: Scalar>(a: &DMatrix<T>, b: &DMatrix<T>) -> Option<DMatr
 mod tests {
     use super::*;
 
-    /// The split dual matrix product equals nalgebra's generic one (the same sums of products,
-    /// reordered; tolerance 1e-14) in value and tangent parts.
+    /// The split dual matrix product (three strided f64 products on the dual storage) equals
+    /// nalgebra's generic one (the same sums of products, reordered; tolerance 1e-13 relative to
+    /// the entry scale) in value and tangent parts, for a small product, the stage-matrix shape
+    /// of the Floquet sensitivities (n × 4P · 4P × 2n = 8 × 80 · 80 × 16) and a 1 × 1 one.
     #[test]
     fn split_dual_gemm_matches_generic_product() {
-        let a = DMatrix::from_fn(5, 3, |i, j| {
-            Dual64::new(
-                (i as f64 + 1.3 * j as f64).sin(),
-                (0.7 * i as f64 - j as f64).cos(),
-            )
-        });
-        let b = DMatrix::from_fn(3, 4, |i, j| {
-            Dual64::new((i as f64 * 0.4 + j as f64).cos(), 0.1 * (i + j) as f64)
-        });
-        let mut c = DMatrix::from_element(5, 4, Dual64::new(0.25, -0.5));
-        let c_ref = &c + &a * &b;
-        Dual64::gemm_acc(&mut c, &a, &b);
-        for (u, v) in c.iter().zip(c_ref.iter()) {
-            assert!((u.re - v.re).abs() < 1e-14 && (u.eps - v.eps).abs() < 1e-14);
+        for (m, k, n) in [(5, 3, 4), (8, 80, 16), (1, 1, 1)] {
+            let a = DMatrix::from_fn(m, k, |i, j| {
+                Dual64::new(
+                    (i as f64 + 1.3 * j as f64).sin(),
+                    (0.7 * i as f64 - j as f64).cos(),
+                )
+            });
+            let b = DMatrix::from_fn(k, n, |i, j| {
+                Dual64::new((i as f64 * 0.4 + j as f64).cos(), 0.1 * (i + j) as f64)
+            });
+            let mut c = DMatrix::from_element(m, n, Dual64::new(0.25, -0.5));
+            let c_ref = &c + &a * &b;
+            Dual64::gemm_acc(&mut c, &a, &b);
+            let scale = k as f64 * 10.0;
+            for (u, v) in c.iter().zip(c_ref.iter()) {
+                assert!(
+                    (u.re - v.re).abs() < 1e-13 * scale && (u.eps - v.eps).abs() < 1e-13 * scale,
+                    "{m}×{k}·{k}×{n}: {u:?} vs {v:?}"
+                );
+            }
         }
     }
 
