@@ -277,9 +277,10 @@ fn check_force(ev: &ForceEval, n: usize) -> Result<(), FetError> {
 }
 
 /// `f(ψ, p, ṗ)` at every quadrature point of every element, in element-major order, with
-/// (p, ṗ) interpolated from ξ (n modes) and handed over by value, evaluated in parallel ([`crate::parallel`]): the points
-/// are independent, and each value is the one a sequential loop would give, so what the callers
-/// sum from them in this order does not depend on the thread count.
+/// (p, ṗ) interpolated from ξ (n modes) and handed over by value, evaluated in parallel
+/// ([`crate::parallel`]): the points are independent, and each value is the one a sequential
+/// loop would give, so what the callers sum from them in this order does not depend on the
+/// thread count.
 fn at_quadrature_points<R: Send>(
     xi: &DVector<f64>,
     n: usize,

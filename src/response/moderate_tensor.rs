@@ -133,12 +133,12 @@ impl<T: Scalar> ModerateTensors<T> {
                     }
                 }
                 // T_{b,k} = −2w (S_φ n_kᵀ + n_k S_φᵀ + S_φ[k] N_b).
+                let cfk = f[k] * neg2w;
                 for (t, nb) in rest.chunks_exact_mut(nn).zip(&basis) {
                     let n_k = &nb[k * n..(k + 1) * n];
                     for (j, col) in t.chunks_exact_mut(n).enumerate() {
                         let (cf, cn) = (n_k[j] * neg2w, f[j] * neg2w);
                         let nb_col = &nb[j * n..(j + 1) * n];
-                        let cfk = f[k] * neg2w;
                         for i in 0..n {
                             col[i] += f[i] * cf + n_k[i] * cn + nb_col[i] * cfk;
                         }
