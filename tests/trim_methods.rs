@@ -46,6 +46,74 @@ fn coupled_and_nested_trims_agree() {
     }
 }
 
+/// A cold coupled trim steps on the coarse trim residual (16 azimuth samples) while it is above
+/// `coarse_residual_above` (default 1e-3) and on the full one (64 samples) after. The two
+/// residuals differ by ≈ 2.5e-5 on this case, so the coarse phase only moves where the sweeps
+/// pass on their way; the solution must be the full residual's. Reference: the same trim with
+/// the full residual at every sweep (`null`). Both stop at max |r| < 1e-6 on the full residual,
+/// which on this case bounds their difference to ≈ 7e-7 rad (a residual change of 2e-6 moves
+/// the angles by that, measured by varying the azimuth samples); scaled from the same
+/// measurement, the coarse residual's own root lies ≈ 1e-5 rad away. Tolerances: 1e-6 rad on the unknowns, 1e-5 on J (measured:
+/// 1.2e-7 rad, 1.2e-6).
+#[test]
+fn coarse_first_sweeps_reach_the_full_residual_solution() {
+    let run_with = |above: Value| {
+        let mut doc: Value =
+            serde_json::from_str(include_str!("../examples/analysis_paper.json")).unwrap();
+        doc["discretization"]["time_elements"] = json!(6);
+        doc["settings"] = json!({"trim": {"coarse_residual_above": above}});
+        job::run(&doc, None, &mut NullObserver).unwrap()
+    };
+    let coarse = run_with(json!(1e-3));
+    let full = run_with(Value::Null);
+    for key in [
+        "theta0_deg",
+        "theta1c_deg",
+        "theta1s_deg",
+        "alpha_s_deg",
+        "phi_s_deg",
+    ] {
+        let a = coarse["trim"][key].as_f64().unwrap();
+        let b = full["trim"][key].as_f64().unwrap();
+        assert!((a - b).abs().to_radians() < 1e-6, "{key}: {a} vs {b}");
+    }
+    for res in coarse["trim"]["residual"].as_array().unwrap() {
+        assert!(res.as_f64().unwrap().abs() < 1e-6, "{res}");
+    }
+    let (ja, jb) = (
+        coarse["objective"].as_f64().unwrap(),
+        full["objective"].as_f64().unwrap(),
+    );
+    assert!((ja / jb - 1.0).abs() < 1e-5, "J {ja} vs {jb}");
+}
+
+/// Trim settings out of range are validation errors naming the field's JSON path.
+#[test]
+fn out_of_range_trim_settings_are_rejected_with_their_paths() {
+    for (settings, path) in [
+        (json!({"tolerance": -1.0}), "/settings/trim/tolerance"),
+        (
+            json!({"max_iterations": 0}),
+            "/settings/trim/max_iterations",
+        ),
+        (json!({"relaxation": 1.5}), "/settings/trim/relaxation"),
+        (
+            json!({"perturbation_deg": 0.0}),
+            "/settings/trim/perturbation_deg",
+        ),
+        (
+            json!({"tolerance": 1e-6, "coarse_residual_above": 1e-7}),
+            "/settings/trim/coarse_residual_above",
+        ),
+    ] {
+        let mut doc: Value =
+            serde_json::from_str(include_str!("../examples/analysis_paper.json")).unwrap();
+        doc["settings"] = json!({ "trim": settings });
+        let err = rotoropt::spec::analysis::case_from_job(&doc).unwrap_err();
+        assert!(err.to_string().contains(path), "{path}: {err}");
+    }
+}
+
 #[test]
 fn unknown_trim_method_is_rejected_with_its_path() {
     let mut doc: Value =

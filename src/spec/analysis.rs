@@ -148,6 +148,12 @@ pub fn case_from_job(spec: &Value) -> Result<(AnalysisJob, Case, Nondim), Valida
             reason,
         ));
     }
+    if let Err(crate::trim::InvalidTrimSetting { field, reason }) = settings.trim.validate() {
+        return Err(ValidationErrors::single(
+            format!("/settings/trim/{field}"),
+            reason,
+        ));
+    }
     if let Some(n) = job.discretization.trim_modes {
         if n == 0 || n > settings.trim_modes.len() {
             return Err(ValidationErrors::single(

@@ -14,7 +14,11 @@
 //! Δx = −β S⁻¹ r;  x ← x + Δx;  ξ ← ξ + B Δx   (trim step, the response moved with it to first order)
 //! ```
 //!
-//! Each sweep costs one force-only FET residual and one hub-load evaluation. The rotor response is
+//! Each sweep costs one force-only FET residual and one hub-load evaluation. A cold start steps
+//! on the coarse trim residual (the quadrature S is built from, [`CoupledProblem::
+//! trim_residual_for_jacobian`]) while that is above `coarse_residual_above` (a tolerance far
+//! above the two residuals' difference), then on the full one; only the full one is tested for
+//! convergence, so the solution is the full residual's. The rotor response is
 //! nearly linear in ξ (a chord step contracts the response error about 25-fold on the paper's
 //! case), so the sweep converges at the rate set by how much S and B change along the way; if a
 //! sweep fails to halve the trim residual after the first two, J, B and S are rebuilt at the
@@ -215,6 +219,8 @@ pub fn solve<P: CoupledProblem>(
         Some(f) => f,
         None => newton_step(p, &x, &mut xi, 0)?,
     };
+    // A cold start (no neighbour's tangents) steps on the coarse residual while it is large.
+    let mut coarse_until = settings.coarse_residual_above.filter(|_| given.is_none());
     let (mut b, mut s) = match given {
         Some(t) => t,
         None => {
@@ -230,12 +236,33 @@ pub fn solve<P: CoupledProblem>(
     let mut previous: Option<(DVector<f64>, Vec<f64>)> = None;
     for iteration in 0..settings.max_iterations {
         let fet_step = chord_step(p, &factor, &x, &mut xi, iteration)?;
-        r = finite_or(
-            p.trim_residual(&x, &xi).map_err(TrimError::Analysis)?,
-            n,
-            iteration,
-        )?;
-        evaluations += 1;
+        let mut on_coarse = false;
+        if let Some(above) = coarse_until {
+            r = finite_or(
+                p.trim_residual_for_jacobian(&x, &xi)
+                    .map_err(TrimError::Analysis)?,
+                n,
+                iteration,
+            )?;
+            evaluations += 1;
+            on_coarse = max_abs(&r) > above;
+            if !on_coarse {
+                // From here on the full residual. Its difference from the coarse one is not
+                // progress or divergence of the sweeps, and Broyden's secant must not span it.
+                coarse_until = None;
+                previous = None;
+                last_r = f64::INFINITY;
+                last_fet = f64::INFINITY;
+            }
+        }
+        if !on_coarse {
+            r = finite_or(
+                p.trim_residual(&x, &xi).map_err(TrimError::Analysis)?,
+                n,
+                iteration,
+            )?;
+            evaluations += 1;
+        }
         if let Some((dx, r_prev)) = previous.take() {
             // Broyden's "good" update S += (Δr − S Δx) Δxᵀ / (Δxᵀ Δx): the residual change over
             // a sweep measures the total derivative along the step (the response has followed).
@@ -247,7 +274,7 @@ pub fn solve<P: CoupledProblem>(
             }
         }
         let r_norm = max_abs(&r);
-        if r_norm < settings.tolerance {
+        if !on_coarse && r_norm < settings.tolerance {
             // The trim is satisfied: finish the response by chord steps at fixed x (each
             // contracts like the FET's own chord iteration), then check r once more there.
             let mut step = fet_step;
@@ -310,6 +337,8 @@ pub fn solve<P: CoupledProblem>(
             rebuilds += 1;
             slow_sweeps = 0;
             previous = None;
+            // The rebuild stepped on the full residual: the coarse phase is over.
+            coarse_until = None;
         }
         last_r = max_abs(&r);
         let dx = s

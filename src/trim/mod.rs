@@ -11,4 +11,6 @@ pub mod equilibrium;
 pub mod newton;
 
 pub use equilibrium::{residual, TrimVariables, Vehicle};
-pub use newton::{solve, solve_with_jacobian, TrimError, TrimInfo, TrimMethod, TrimSettings};
+pub use newton::{
+    solve, solve_with_jacobian, InvalidTrimSetting, TrimError, TrimInfo, TrimMethod, TrimSettings,
+};

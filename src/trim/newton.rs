@@ -23,6 +23,11 @@ pub struct TrimSettings {
     /// Recompute the finite-difference Jacobian every iteration instead of Broyden updates
     /// (coupled method: rebuild the FET factorization and the tangents every sweep).
     pub full_newton: bool,
+    /// Coupled method, cold starts [PROJECT CHOICE]: the sweeps step on the coarse trim residual
+    /// (the quadrature the trim Jacobian S is built from, [`super::coupled`]) while its max norm
+    /// is above this, then on the full one; convergence is always tested on the full residual.
+    /// `null`: the full residual at every sweep.
+    pub coarse_residual_above: Option<f64>,
     /// How the response and the trim are iterated [PROJECT CHOICE]: `coupled` (default, one
     /// response chord step per trim step, [`super::coupled`]) or `nested` (a converged response
     /// at every trim evaluation, this module). Both solve the same equations.
@@ -46,9 +51,50 @@ impl Default for TrimSettings {
             relaxation: 1.0,
             perturbation_deg: 0.1,
             full_newton: false,
+            coarse_residual_above: Some(1e-3),
             method: TrimMethod::Coupled,
         }
     }
+}
+
+impl TrimSettings {
+    /// The settings' ranges; an out-of-range field is returned with its name and the rule.
+    pub fn validate(&self) -> Result<(), InvalidTrimSetting> {
+        let bad =
+            |field: &'static str, reason: &'static str| Err(InvalidTrimSetting { field, reason });
+        if !(self.tolerance.is_finite() && self.tolerance > 0.0) {
+            return bad("tolerance", "must be finite and positive");
+        }
+        if self.max_iterations == 0 || self.max_iterations > 1000 {
+            return bad("max_iterations", "must lie in 1..=1000");
+        }
+        if !(self.relaxation.is_finite() && self.relaxation > 0.0 && self.relaxation <= 1.0) {
+            return bad("relaxation", "must lie in (0, 1]");
+        }
+        if !(self.perturbation_deg.is_finite()
+            && self.perturbation_deg > 0.0
+            && self.perturbation_deg <= 5.0)
+        {
+            return bad("perturbation_deg", "must lie in (0, 5] degrees");
+        }
+        if let Some(above) = self.coarse_residual_above {
+            if !(above.is_finite() && above > self.tolerance) {
+                return bad(
+                    "coarse_residual_above",
+                    "must be finite and above the tolerance, or null",
+                );
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A trim setting out of its range ([`TrimSettings::validate`]).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("trim setting `{field}` {reason}")]
+pub struct InvalidTrimSetting {
+    pub field: &'static str,
+    pub reason: &'static str,
 }
 
 /// What the trim reports beside the solution.
