@@ -106,6 +106,15 @@ pub struct Workspace<T: Scalar = f64> {
 }
 
 impl<T: Scalar> Workspace<T> {
+    /// The buffers of the force alone (x and A p, [`ModeratePoint::add_force`]) for n modes;
+    /// the tangent's are left empty.
+    pub fn for_force(n: usize) -> Self {
+        let mut ws = Self::new(0);
+        ws.x = DVector::zeros(n);
+        ws.a_p = DVector::zeros(n);
+        ws
+    }
+
     /// Buffers for n modes.
     pub fn new(n: usize) -> Self {
         let z = DVector::<T>::zeros(n);
@@ -201,6 +210,8 @@ impl<T: Scalar> ModeratePoint<T> {
             .zip(ms.as_slice().chunks_exact(2))
             .zip(p.as_slice())
         {
+            // One bounds check per column instead of one per read.
+            let (col, mcol) = (&col[..row::COUNT], &mcol[..2]);
             v2 += col[row::V_XX] * pj;
             w2 += col[row::W_XX] * pj;
             phi += col[row::PHI] * pj;
@@ -222,6 +233,7 @@ impl<T: Scalar> ModeratePoint<T> {
                 .zip(sh.as_slice().chunks_exact(nrows))
                 .zip(ms.as_slice().chunks_exact(2))
         {
+            let (col, mcol) = (&col[..row::COUNT], &mcol[..2]);
             *x = alpha0 * mcol[0]
                 + alpha1 * mcol[1]
                 + on_w2 * col[row::W_XX]
@@ -332,6 +344,7 @@ impl<T: Scalar> ModeratePoint<T> {
             .zip(ws.x.as_slice())
             .zip(ws.a_p.as_slice())
         {
+            let col = &col[..row::COUNT];
             *fi += -(h_w * col[row::PHI]) - phi_w * xi - tension * api
                 + lag * col[row::V]
                 + axial * col[row::U];

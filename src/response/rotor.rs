@@ -267,6 +267,15 @@ impl<'a, T: Scalar> RotorSystem<'a, T> {
         }
     }
 
+    /// [`Self::moderate_workspace`] with the buffers of the force alone (no tangents).
+    fn moderate_force_workspace(&self) -> Workspace<T> {
+        if self.has_moderate_terms() {
+            Workspace::for_force(self.model.labels.len())
+        } else {
+            Workspace::new(0)
+        }
+    }
+
     /// The local kinematics at a point in the scalar U, given the control pitch
     /// (θ_c, θ̇_c, θ̈_c) at the azimuth: `var(value, k)` makes local variable k
     /// (u, v, v′, w, w′, φ, u̇, v̇, ẇ, ẇ′, φ̇ for k = 0…10), `lift` a known value.
@@ -418,7 +427,7 @@ impl<'a, T: Scalar> RotorSystem<'a, T> {
         let tc_sc = tc.sin_cos();
         let sin_2tc = (tc * 2.0).sin();
         let mut f = -(self.model.stiffness.value(tc) * p) - &self.model.coriolis * pdot;
-        let mut ws = self.moderate_workspace();
+        let mut ws = self.moderate_force_workspace();
         // sinψ, cosψ once for every point; into two reused buffers only the field rows the
         // strip loads read (`field_values`: the values of those rows of S p, S ṗ), which include
         // every row the force summation reads; the other rows stay zero.
