@@ -102,7 +102,7 @@ fn out_of_range_trim_settings_are_rejected_with_their_paths() {
             "/settings/trim/perturbation_deg",
         ),
         (
-            json!({"tolerance": 1e-6, "coarse_residual_above": 1e-7}),
+            json!({"coarse_residual_above": 0.0}),
             "/settings/trim/coarse_residual_above",
         ),
     ] {

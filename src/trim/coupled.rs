@@ -245,7 +245,7 @@ pub fn solve<P: CoupledProblem>(
                 iteration,
             )?;
             evaluations += 1;
-            on_coarse = max_abs(&r) > above;
+            on_coarse = max_abs(&r) > above.max(settings.tolerance);
             if !on_coarse {
                 // From here on the full residual. Its difference from the coarse one is not
                 // progress or divergence of the sweeps, and Broyden's secant must not span it.
@@ -408,6 +408,52 @@ mod tests {
             ])
         }
         fn singular(&self, _: usize) {}
+    }
+
+    /// The toy problem whose coarse trim residual is off by 1e-4 (a quadrature error far above
+    /// the tolerance 1e-6): a cold start steps on it first, yet the returned state must satisfy
+    /// the full residual to the tolerance, also when `coarse_residual_above` lies below the
+    /// tolerance (the coarse phase then ends at the tolerance, not at that value).
+    struct CoarseToy;
+    impl CoupledProblem for CoarseToy {
+        type Error = ();
+        fn fet_residual(&self, x: &[f64], xi: &DVector<f64>) -> Result<DVector<f64>, ()> {
+            Toy.fet_residual(x, xi)
+        }
+        fn fet_factor(
+            &self,
+            x: &[f64],
+            xi: &DVector<f64>,
+        ) -> Result<(DVector<f64>, FetFactor), ()> {
+            Toy.fet_factor(x, xi)
+        }
+        fn trim_residual(&self, x: &[f64], xi: &DVector<f64>) -> Result<Vec<f64>, ()> {
+            Toy.trim_residual(x, xi)
+        }
+        fn trim_residual_for_jacobian(&self, x: &[f64], xi: &DVector<f64>) -> Result<Vec<f64>, ()> {
+            Ok(Toy.trim_residual(x, xi)?.iter().map(|r| r + 1e-4).collect())
+        }
+        fn singular(&self, _: usize) {}
+    }
+
+    #[test]
+    fn coarse_first_sweeps_end_on_the_full_residual() {
+        for above in [Some(1e-2), Some(1e-12), None] {
+            let settings = TrimSettings {
+                coarse_residual_above: above,
+                ..TrimSettings::default()
+            };
+            let start = CoupledStart {
+                x: vec![0.0, 0.0],
+                xi: DVector::zeros(4),
+                factor: None,
+                tangents: None,
+            };
+            let sol = solve(&CoarseToy, start, &settings, 1e-12).unwrap();
+            let tr = Toy.trim_residual(&sol.x, &sol.xi).unwrap();
+            assert!(max_abs(&tr) < 1e-6, "{above:?}: r = {tr:?}");
+            assert!(sol.info.iterations < 20, "{above:?}: {:?}", sol.info);
+        }
     }
 
     #[test]

@@ -25,8 +25,8 @@ pub struct TrimSettings {
     pub full_newton: bool,
     /// Coupled method, cold starts [PROJECT CHOICE]: the sweeps step on the coarse trim residual
     /// (the quadrature the trim Jacobian S is built from, [`super::coupled`]) while its max norm
-    /// is above this, then on the full one; convergence is always tested on the full residual.
-    /// `null`: the full residual at every sweep.
+    /// is above this (and above `tolerance`), then on the full one; convergence is always
+    /// tested on the full residual. `null`: the full residual at every sweep.
     pub coarse_residual_above: Option<f64>,
     /// How the response and the trim are iterated [PROJECT CHOICE]: `coupled` (default, one
     /// response chord step per trim step, [`super::coupled`]) or `nested` (a converged response
@@ -78,10 +78,11 @@ impl TrimSettings {
             return bad("perturbation_deg", "must lie in (0, 5] degrees");
         }
         if let Some(above) = self.coarse_residual_above {
-            if !(above.is_finite() && above > self.tolerance) {
+            // Below the tolerance it acts as the tolerance: the coarse phase ends there.
+            if !(above.is_finite() && above > 0.0) {
                 return bad(
                     "coarse_residual_above",
-                    "must be finite and above the tolerance, or null",
+                    "must be finite and positive, or null",
                 );
             }
         }
