@@ -629,6 +629,20 @@ pub fn trimmed_response_from(
 fn trim_failure(e: TrimError<AnalysisError>) -> AnalysisError {
     match e {
         TrimError::Analysis(a) => a,
+        // A response or hub-load evaluation that fails inside the sweeps is the trim diverging:
+        // reported as the trim's failure, with the sweep and its last residuals. Other errors
+        // (e.g. the controls leaving the stiffness table) keep their own codes.
+        TrimError::AnalysisFailed {
+            iteration,
+            residual,
+            error: error @ (AnalysisError::Response(_) | AnalysisError::Hub(_)),
+            ..
+        } => AnalysisError::Trim {
+            message: format!("the analysis failed at trim sweep {iteration}: {error}"),
+            residual,
+            iterations: iteration,
+        },
+        TrimError::AnalysisFailed { error, .. } => error,
         TrimError::NotConverged {
             iterations,
             residual,
@@ -1215,4 +1229,49 @@ pub fn run_analysis_job(
         }
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A response that fails inside the coupled sweeps is reported as the trim's failure, with
+    /// the sweep and the last residuals in the error (its JSON `details`); an error with a code
+    /// of its own (the controls leaving the stiffness table) keeps that code.
+    #[test]
+    fn failures_inside_the_sweeps_keep_the_trim_context() {
+        let inside = |error| TrimError::AnalysisFailed {
+            iteration: 11,
+            residual: vec![1e27, -2.0],
+            variables: vec![0.1, 0.2],
+            error,
+        };
+        let e = trim_failure(inside(AnalysisError::Response(FetError::NonFinite {
+            iteration: 0,
+        })));
+        assert_eq!(e.code(), "trim-not-converged");
+        match &e {
+            AnalysisError::Trim {
+                residual,
+                iterations,
+                message,
+            } => {
+                assert_eq!((residual.as_slice(), *iterations), (&[1e27, -2.0][..], 11));
+                assert!(
+                    message.contains("sweep 11") && message.contains("non-finite"),
+                    "{message}"
+                );
+            }
+            other => panic!("{other:?}"),
+        }
+        let pitch = trim_failure(inside(AnalysisError::PitchOutOfRange {
+            pitch_deg: 50.0,
+            lo_deg: -10.0,
+            hi_deg: 40.0,
+        }));
+        assert!(
+            matches!(pitch, AnalysisError::PitchOutOfRange { .. }),
+            "{pitch:?}"
+        );
+    }
 }

@@ -196,14 +196,45 @@ fn newton_step<P: CoupledProblem>(
     Ok(Arc::new(f))
 }
 
+/// Where the sweeps are, for the error of an analysis that fails inside them.
+#[derive(Debug, Default)]
+struct Progress {
+    iteration: usize,
+    residual: Vec<f64>,
+    x: Vec<f64>,
+}
+
 /// Solve R = 0, r = 0 from `start` with FET tolerance `fet_tolerance` (on ‖Δξ‖∞) and the trim
-/// settings (tolerance on ‖r‖∞, iteration bound, relaxation β, difference step).
+/// settings (tolerance on ‖r‖∞, iteration bound, relaxation β, difference step). An analysis
+/// error inside the sweeps (e.g. a response that turns non-finite as the trim diverges) comes
+/// back as [`TrimError::AnalysisFailed`] with the sweep and the last residuals.
 pub fn solve<P: CoupledProblem>(
     p: &P,
     start: CoupledStart,
     settings: &TrimSettings,
     fet_tolerance: f64,
 ) -> Result<CoupledSolution, TrimError<P::Error>> {
+    let mut progress = Progress::default();
+    let result = solve_tracked(p, start, settings, fet_tolerance, &mut progress);
+    result.map_err(|e| match e {
+        TrimError::Analysis(error) => TrimError::AnalysisFailed {
+            iteration: progress.iteration,
+            residual: progress.residual,
+            variables: progress.x,
+            error,
+        },
+        other => other,
+    })
+}
+
+fn solve_tracked<P: CoupledProblem>(
+    p: &P,
+    start: CoupledStart,
+    settings: &TrimSettings,
+    fet_tolerance: f64,
+    progress: &mut Progress,
+) -> Result<CoupledSolution, TrimError<P::Error>> {
+    progress.x = start.x.clone();
     let n = start.x.len();
     let h = settings.perturbation_deg.to_radians();
     let mut x = start.x;
@@ -235,6 +266,11 @@ pub fn solve<P: CoupledProblem>(
     // The previous sweep's trim step and residual, for Broyden's update of S.
     let mut previous: Option<(DVector<f64>, Vec<f64>)> = None;
     for iteration in 0..settings.max_iterations {
+        progress.iteration = iteration;
+        progress.x.clone_from(&x);
+        if r.iter().all(|v| v.is_finite()) {
+            progress.residual.clone_from(&r);
+        }
         let fet_step = chord_step(p, &factor, &x, &mut xi, iteration)?;
         let mut on_coarse = false;
         if let Some(above) = coarse_until {
@@ -453,6 +489,68 @@ mod tests {
             let tr = Toy.trim_residual(&sol.x, &sol.xi).unwrap();
             assert!(max_abs(&tr) < 1e-6, "{above:?}: r = {tr:?}");
             assert!(sol.info.iterations < 20, "{above:?}: {:?}", sol.info);
+        }
+    }
+
+    /// The toy problem whose FET residual fails (say, turns non-finite) from its fifth
+    /// evaluation on: the error must name the sweep it failed in, carry the last trim residuals
+    /// evaluated before it and the trim unknowns there, and wrap the analysis' own error.
+    struct FailingToy(std::cell::Cell<usize>);
+    impl CoupledProblem for FailingToy {
+        type Error = &'static str;
+        fn fet_residual(&self, x: &[f64], xi: &DVector<f64>) -> Result<DVector<f64>, Self::Error> {
+            self.0.set(self.0.get() + 1);
+            if self.0.get() >= 5 {
+                return Err("non-finite response");
+            }
+            Ok(Toy.fet_residual(x, xi).unwrap())
+        }
+        fn fet_factor(
+            &self,
+            x: &[f64],
+            xi: &DVector<f64>,
+        ) -> Result<(DVector<f64>, FetFactor), Self::Error> {
+            Toy.fet_factor(x, xi).map_err(|_| "singular")
+        }
+        fn trim_residual(&self, x: &[f64], xi: &DVector<f64>) -> Result<Vec<f64>, Self::Error> {
+            Ok(Toy.trim_residual(x, xi).unwrap())
+        }
+        fn singular(&self, _: usize) -> Self::Error {
+            "singular"
+        }
+    }
+
+    #[test]
+    fn analysis_failure_inside_the_sweeps_reports_the_sweep_and_residuals() {
+        let start = CoupledStart {
+            x: vec![0.0, 0.0],
+            xi: DVector::zeros(4),
+            factor: None,
+            tangents: None,
+        };
+        // The toy has ∂R/∂x by differences: evaluations 1–3 build B (base and two columns),
+        // 4 is sweep 0's chord step, 5 (sweep 1's) fails.
+        let err = solve(
+            &FailingToy(Default::default()),
+            start,
+            &TrimSettings::default(),
+            1e-12,
+        )
+        .unwrap_err();
+        match err {
+            TrimError::AnalysisFailed {
+                iteration,
+                residual,
+                variables,
+                error,
+            } => {
+                assert_eq!(iteration, 1);
+                assert_eq!(error, "non-finite response");
+                assert_eq!(residual.len(), 2);
+                assert!(residual.iter().all(|r| r.is_finite() && *r != 0.0));
+                assert_eq!(variables.len(), 2);
+            }
+            other => panic!("expected AnalysisFailed, got {other:?}"),
         }
     }
 

@@ -125,6 +125,15 @@ pub enum TrimError<E> {
     },
     #[error(transparent)]
     Analysis(E),
+    /// The analysis failed inside the coupled sweeps ([`super::coupled`]): the sweep, the last
+    /// trim residuals evaluated before it (empty before the first) and the trim unknowns there.
+    #[error("analysis failed at trim sweep {iteration} (last residuals {residual:?}): {error}")]
+    AnalysisFailed {
+        iteration: usize,
+        residual: Vec<f64>,
+        variables: Vec<f64>,
+        error: E,
+    },
 }
 
 fn max_abs(r: &DVector<f64>) -> f64 {
