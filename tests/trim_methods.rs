@@ -8,18 +8,18 @@
 use rotoropt::job::{self, NullObserver};
 use serde_json::{json, Value};
 
-fn run(method: &str) -> Value {
+/// The paper's case at N_t = 6 with `trim` as its trim settings.
+fn run(trim: Value) -> Value {
     let mut doc: Value =
         serde_json::from_str(include_str!("../examples/analysis_paper.json")).unwrap();
     doc["discretization"]["time_elements"] = json!(6);
-    doc["settings"] = json!({"trim": {"method": method}});
+    doc["settings"] = json!({ "trim": trim });
     job::run(&doc, None, &mut NullObserver).unwrap()
 }
 
-#[test]
-fn coupled_and_nested_trims_agree() {
-    let coupled = run("coupled");
-    let nested = run("nested");
+/// `a`'s trim unknowns within `angle_rad` of `b`'s, its own residuals below the trim tolerance
+/// 1e-6, and its J within `j_rel` of `b`'s.
+fn assert_same_trim(a: &Value, b: &Value, angle_rad: f64, j_rel: f64) {
     for key in [
         "theta0_deg",
         "theta1c_deg",
@@ -27,18 +27,27 @@ fn coupled_and_nested_trims_agree() {
         "alpha_s_deg",
         "phi_s_deg",
     ] {
-        let a = coupled["trim"][key].as_f64().unwrap();
-        let b = nested["trim"][key].as_f64().unwrap();
-        assert!((a - b).abs().to_radians() < 1e-5, "{key}: {a} vs {b}");
+        let (x, y) = (
+            a["trim"][key].as_f64().unwrap(),
+            b["trim"][key].as_f64().unwrap(),
+        );
+        assert!((x - y).abs().to_radians() < angle_rad, "{key}: {x} vs {y}");
     }
-    for res in coupled["trim"]["residual"].as_array().unwrap() {
+    for res in a["trim"]["residual"].as_array().unwrap() {
         assert!(res.as_f64().unwrap().abs() < 1e-6, "{res}");
     }
     let (ja, jb) = (
-        coupled["objective"].as_f64().unwrap(),
-        nested["objective"].as_f64().unwrap(),
+        a["objective"].as_f64().unwrap(),
+        b["objective"].as_f64().unwrap(),
     );
-    assert!((ja / jb - 1.0).abs() < 1e-4, "J {ja} vs {jb}");
+    assert!((ja / jb - 1.0).abs() < j_rel, "J {ja} vs {jb}");
+}
+
+#[test]
+fn coupled_and_nested_trims_agree() {
+    let coupled = run(json!({"method": "coupled"}));
+    let nested = run(json!({"method": "nested"}));
+    assert_same_trim(&coupled, &nested, 1e-5, 1e-4);
     for k in ["Fx", "Fy", "Fz", "Mx", "My", "Mz"] {
         let a = coupled["hub_loads_4p"][k].as_f64().unwrap();
         let b = nested["hub_loads_4p"][k].as_f64().unwrap();
@@ -53,38 +62,13 @@ fn coupled_and_nested_trims_agree() {
 /// the full residual at every sweep (`null`). Both stop at max |r| < 1e-6 on the full residual,
 /// which on this case bounds their difference to ≈ 7e-7 rad (a residual change of 2e-6 moves
 /// the angles by that, measured by varying the azimuth samples); scaled from the same
-/// measurement, the coarse residual's own root lies ≈ 1e-5 rad away. Tolerances: 1e-6 rad on the unknowns, 1e-5 on J (measured:
-/// 1.2e-7 rad, 1.2e-6).
+/// measurement, the coarse residual's own root lies ≈ 1e-5 rad away. Tolerances: 1e-6 rad on
+/// the unknowns, 1e-5 on J (measured: 1.2e-7 rad, 1.2e-6).
 #[test]
 fn coarse_first_sweeps_reach_the_full_residual_solution() {
-    let run_with = |above: Value| {
-        let mut doc: Value =
-            serde_json::from_str(include_str!("../examples/analysis_paper.json")).unwrap();
-        doc["discretization"]["time_elements"] = json!(6);
-        doc["settings"] = json!({"trim": {"coarse_residual_above": above}});
-        job::run(&doc, None, &mut NullObserver).unwrap()
-    };
-    let coarse = run_with(json!(1e-3));
-    let full = run_with(Value::Null);
-    for key in [
-        "theta0_deg",
-        "theta1c_deg",
-        "theta1s_deg",
-        "alpha_s_deg",
-        "phi_s_deg",
-    ] {
-        let a = coarse["trim"][key].as_f64().unwrap();
-        let b = full["trim"][key].as_f64().unwrap();
-        assert!((a - b).abs().to_radians() < 1e-6, "{key}: {a} vs {b}");
-    }
-    for res in coarse["trim"]["residual"].as_array().unwrap() {
-        assert!(res.as_f64().unwrap().abs() < 1e-6, "{res}");
-    }
-    let (ja, jb) = (
-        coarse["objective"].as_f64().unwrap(),
-        full["objective"].as_f64().unwrap(),
-    );
-    assert!((ja / jb - 1.0).abs() < 1e-5, "J {ja} vs {jb}");
+    let coarse = run(json!({"coarse_residual_above": 1e-3}));
+    let full = run(json!({ "coarse_residual_above": null }));
+    assert_same_trim(&coarse, &full, 1e-6, 1e-5);
 }
 
 /// Trim settings out of range are validation errors naming the field's JSON path.

@@ -257,12 +257,22 @@ impl<'a> TrimmedState<'a> {
                 lifted(pd, &|i, j| states[i].1[j]),
             )
         })?;
+        // Each component's six tangents read out once, then split by direction.
+        let root_tangents: Vec<ForceMoment<[f64; TRIM_UNKNOWNS]>> = loads
+            .iter()
+            .map(|(force, moment)| {
+                (
+                    force.map(|v| tangents_of(&v)),
+                    moment.map(|v| tangents_of(&v)),
+                )
+            })
+            .collect();
         let per_direction = |i: usize| -> Vec<RootLoads> {
-            loads
+            root_tangents
                 .iter()
                 .map(|(force, moment)| RootLoads {
-                    force: force.map(|v| tangents_of(&v)[i]),
-                    moment: moment.map(|v| tangents_of(&v)[i]),
+                    force: force.map(|t| t[i]),
+                    moment: moment.map(|t| t[i]),
                 })
                 .collect()
         };

@@ -503,7 +503,7 @@ mod tests {
             if self.0.get() >= 5 {
                 return Err("non-finite response");
             }
-            Ok(Toy.fet_residual(x, xi).unwrap())
+            Toy.fet_residual(x, xi).map_err(|()| "toy residual")
         }
         fn fet_factor(
             &self,
@@ -513,7 +513,7 @@ mod tests {
             Toy.fet_factor(x, xi).map_err(|_| "singular")
         }
         fn trim_residual(&self, x: &[f64], xi: &DVector<f64>) -> Result<Vec<f64>, Self::Error> {
-            Ok(Toy.trim_residual(x, xi).unwrap())
+            Toy.trim_residual(x, xi).map_err(|()| "toy trim residual")
         }
         fn singular(&self, _: usize) -> Self::Error {
             "singular"
