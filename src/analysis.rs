@@ -620,10 +620,10 @@ pub fn trimmed_response_from(
 ) -> Result<TrimmedResponse, AnalysisError> {
     let n_xi = 4 * case.settings.fet.time_elements * model.labels.len();
     let start = start.filter(|s| s.unknowns.len() == 6 && s.xi.len() == n_xi);
-    match case.settings.trim.method {
+    crate::parallel::on_pool(|| match case.settings.trim.method {
         TrimMethod::Coupled => coupled_trim(case, model, start),
         TrimMethod::Nested => nested_trim(case, model, start),
-    }
+    })
 }
 
 fn trim_failure(e: TrimError<AnalysisError>) -> AnalysisError {
@@ -1024,6 +1024,15 @@ impl crate::stability::PeriodicSystem for LinearizedRotor<'_> {
 
 /// Floquet modes of the trimmed rotor.
 pub fn stability(
+    case: &Case,
+    model: &ModalModel,
+    trimmed: &TrimmedResponse,
+) -> Result<Vec<crate::stability::FloquetMode>, AnalysisError> {
+    crate::parallel::on_pool(|| stability_on_pool(case, model, trimmed))
+}
+
+/// [`stability`] on the calling thread.
+fn stability_on_pool(
     case: &Case,
     model: &ModalModel,
     trimmed: &TrimmedResponse,

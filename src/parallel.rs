@@ -8,12 +8,29 @@
 //! do not depend on the thread count (tests/thread_count.rs). With a one-thread pool the items
 //! run in the calling thread: handing them to the pool's single thread would only add the
 //! hand-off (measured: +35 % on the FET residual).
+//!
+//! The analysis entry points (the trimmed response, the Floquet analysis, the sensitivities)
+//! run their whole body on a pool thread ([`on_pool`]), so that the ≈ 30 parallel sections of
+//! one trim are forked from inside the pool (work stealing) rather than each injected from an
+//! outside thread that then sleeps until the pool wakes it (BENCHMARKS.md, session 9).
 
 use rayon::prelude::*;
 
 /// The number of threads the evaluations are spread over (the current rayon pool's).
 pub fn threads() -> usize {
     rayon::current_num_threads().max(1)
+}
+
+/// `f()` on a thread of the pool: in place when called from one (or with a one-thread pool),
+/// else on a pool thread while the caller waits (`rayon::scope`). The parallel sections inside
+/// `f` then fork and join within the pool. `f` must not need the caller's thread-local context
+/// (a tokio runtime handle, say): only the numerical entry points use it.
+pub fn on_pool<R: Send, F: FnOnce() -> R + Send>(f: F) -> R {
+    if threads() == 1 || rayon::current_thread_index().is_some() {
+        f()
+    } else {
+        rayon::scope(|_| f())
+    }
 }
 
 /// `[f(0), …, f(n − 1)]`, in order.
@@ -69,4 +86,34 @@ where
                 f(&mut state, i, o);
             }
         });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// With more than one pool thread the body runs on one of them, and a nested call stays on
+    /// that same thread (no second hand-off); with one thread it runs in the caller.
+    #[test]
+    fn on_pool_runs_on_a_pool_thread_once() {
+        let (outer, inner) = on_pool(|| {
+            (
+                rayon::current_thread_index(),
+                on_pool(rayon::current_thread_index),
+            )
+        });
+        if threads() > 1 {
+            assert!(outer.is_some());
+        } else {
+            assert_eq!(outer, None);
+        }
+        assert_eq!(outer, inner);
+    }
+
+    /// A panic inside the body reaches the caller (the service's `catch_unwind` sees it).
+    #[test]
+    fn on_pool_propagates_a_panic() {
+        let caught = std::panic::catch_unwind(|| on_pool(|| panic!("inside the pool")));
+        assert!(caught.is_err());
+    }
 }

@@ -61,6 +61,29 @@ pub fn analysis_sensitivities(
     derivatives: &[(String, StiffnessDerivative)],
     with_stability: bool,
 ) -> Result<AnalysisSensitivities, AnalysisError> {
+    crate::parallel::on_pool(|| {
+        sensitivities_on_pool(
+            case,
+            model,
+            modes,
+            parts,
+            trimmed,
+            derivatives,
+            with_stability,
+        )
+    })
+}
+
+/// [`analysis_sensitivities`] on the calling thread.
+fn sensitivities_on_pool(
+    case: &Case,
+    model: &ModalModel,
+    modes: &Modes,
+    parts: &ModalParts,
+    trimmed: &TrimmedResponse,
+    derivatives: &[(String, StiffnessDerivative)],
+    with_stability: bool,
+) -> Result<AnalysisSensitivities, AnalysisError> {
     let blade = &case.blade;
     let dks: Vec<_> = derivatives.iter().map(|(_, d)| d.clone()).collect();
     let d_freq = blade.frequency_derivatives_of(&parts.basis, modes, &dks)?;
