@@ -12,7 +12,11 @@
 //! The analysis entry points (the trimmed response, the Floquet analysis, the sensitivities)
 //! run their whole body on a pool thread ([`on_pool`]), so that the ≈ 30 parallel sections of
 //! one trim are forked from inside the pool (work stealing) rather than each injected from an
-//! outside thread that then sleeps until the pool wakes it (BENCHMARKS.md, session 9).
+//! outside thread that then sleeps until the pool wakes it (BENCHMARKS.md, session 9). With
+//! more service workers than pool threads, at most as many analyses run at once as the pool has
+//! threads, and a thread waiting inside one analysis for a stolen part may run another queued
+//! analysis first (rayon's work stealing): throughput is unchanged, one analysis's latency can
+//! grow. The default (one worker per core, one pool thread per core) has no such queue.
 
 use rayon::prelude::*;
 
