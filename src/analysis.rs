@@ -1031,7 +1031,7 @@ pub fn stability(
     crate::parallel::on_pool(|| stability_on_pool(case, model, trimmed))
 }
 
-/// [`stability`] on the calling thread.
+/// The body of [`stability`], on whichever thread calls it (a pool thread, by `on_pool`).
 fn stability_on_pool(
     case: &Case,
     model: &ModalModel,

@@ -74,7 +74,8 @@ pub fn analysis_sensitivities(
     })
 }
 
-/// [`analysis_sensitivities`] on the calling thread.
+/// The body of [`analysis_sensitivities`], on whichever thread calls it (a pool thread, by
+/// `on_pool`).
 fn sensitivities_on_pool(
     case: &Case,
     model: &ModalModel,
