@@ -612,7 +612,8 @@ pub fn trimmed_response(case: &Case, model: &ModalModel) -> Result<TrimmedRespon
 }
 
 /// [`trimmed_response`] from `start` when given (unknowns, warm FET state, Jacobian), else from
-/// the rigid-blade estimate of [`initial_trim`] with a forward-difference Jacobian.
+/// the rigid-blade estimate of [`initial_trim`] with a forward-difference Jacobian; solved on a
+/// pool thread ([`crate::parallel::on_pool`]).
 pub fn trimmed_response_from(
     case: &Case,
     model: &ModalModel,
@@ -1022,37 +1023,33 @@ impl crate::stability::PeriodicSystem for LinearizedRotor<'_> {
     }
 }
 
-/// Floquet modes of the trimmed rotor.
+/// Floquet modes of the trimmed rotor, computed on a pool thread ([`crate::parallel::on_pool`]).
 pub fn stability(
     case: &Case,
     model: &ModalModel,
     trimmed: &TrimmedResponse,
 ) -> Result<Vec<crate::stability::FloquetMode>, AnalysisError> {
-    crate::parallel::on_pool(|| stability_on_pool(case, model, trimmed))
-}
-
-/// The body of [`stability`], on whichever thread calls it (a pool thread, by `on_pool`).
-fn stability_on_pool(
-    case: &Case,
-    model: &ModalModel,
-    trimmed: &TrimmedResponse,
-) -> Result<Vec<crate::stability::FloquetMode>, AnalysisError> {
-    let x = trimmed.trim_unknowns();
-    let flight = flight_condition(case, &x);
-    let labels = &case.settings.stability_modes;
-    let mut lin = LinearizedRotor::new(model, &flight, &trimmed.response, labels)?;
-    let coords: Vec<_> = lin
-        .index
-        .iter()
-        .map(|&i| {
-            crate::stability::ModalCoordinate::new(model.labels[i].clone(), model.frequencies[i])
-        })
-        .collect();
-    Ok(crate::stability::analyze(
-        &mut lin,
-        &coords,
-        &case.settings.floquet,
-    )?)
+    crate::parallel::on_pool(|| {
+        let x = trimmed.trim_unknowns();
+        let flight = flight_condition(case, &x);
+        let labels = &case.settings.stability_modes;
+        let mut lin = LinearizedRotor::new(model, &flight, &trimmed.response, labels)?;
+        let coords: Vec<_> = lin
+            .index
+            .iter()
+            .map(|&i| {
+                crate::stability::ModalCoordinate::new(
+                    model.labels[i].clone(),
+                    model.frequencies[i],
+                )
+            })
+            .collect();
+        Ok(crate::stability::analyze(
+            &mut lin,
+            &coords,
+            &case.settings.floquet,
+        )?)
+    })
 }
 
 /// The `sensitivities` member of an analysis result (DESIGN.md §3.3), per degree of each design

@@ -51,7 +51,8 @@ pub struct AnalysisSensitivities {
     pub response_tangent: nalgebra::DMatrix<f64>,
 }
 
-/// The exact sensitivities of a trimmed analysis for the named section-stiffness derivatives.
+/// The exact sensitivities of a trimmed analysis for the named section-stiffness derivatives,
+/// computed on a pool thread ([`crate::parallel::on_pool`]).
 pub fn analysis_sensitivities(
     case: &Case,
     model: &ModalModel,
@@ -62,62 +63,40 @@ pub fn analysis_sensitivities(
     with_stability: bool,
 ) -> Result<AnalysisSensitivities, AnalysisError> {
     crate::parallel::on_pool(|| {
-        sensitivities_on_pool(
-            case,
-            model,
-            modes,
-            parts,
-            trimmed,
-            derivatives,
-            with_stability,
-        )
-    })
-}
-
-/// The body of [`analysis_sensitivities`], on whichever thread calls it (a pool thread, by
-/// `on_pool`).
-fn sensitivities_on_pool(
-    case: &Case,
-    model: &ModalModel,
-    modes: &Modes,
-    parts: &ModalParts,
-    trimmed: &TrimmedResponse,
-    derivatives: &[(String, StiffnessDerivative)],
-    with_stability: bool,
-) -> Result<AnalysisSensitivities, AnalysisError> {
-    let blade = &case.blade;
-    let dks: Vec<_> = derivatives.iter().map(|(_, d)| d.clone()).collect();
-    let d_freq = blade.frequency_derivatives_of(&parts.basis, modes, &dks)?;
-    let frequencies = modes
-        .labels
-        .iter()
-        .enumerate()
-        .map(|(i, l)| (l.clone(), d_freq.row(i).iter().copied().collect()))
-        .collect();
-    let modal = dks
-        .iter()
-        .enumerate()
-        .map(|(v, d)| {
-            let per = blade.per_element(d, v)?;
-            ModalTangent::new(blade, model, parts, &per)
+        let blade = &case.blade;
+        let dks: Vec<_> = derivatives.iter().map(|(_, d)| d.clone()).collect();
+        let d_freq = blade.frequency_derivatives_of(&parts.basis, modes, &dks)?;
+        let frequencies = modes
+            .labels
+            .iter()
+            .enumerate()
+            .map(|(i, l)| (l.clone(), d_freq.row(i).iter().copied().collect()))
+            .collect();
+        let modal = dks
+            .iter()
+            .enumerate()
+            .map(|(v, d)| {
+                let per = blade.per_element(d, v)?;
+                ModalTangent::new(blade, model, parts, &per)
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let state = TrimmedState::new(case, model, trimmed)?;
+        let (trim_jacobian, response_tangent, tangents) = state.design_tangents(&modal)?;
+        let stability = if with_stability {
+            Some(stability_sensitivities(
+                case, model, trimmed, &modal, &tangents,
+            )?)
+        } else {
+            None
+        };
+        Ok(AnalysisSensitivities {
+            variables: derivatives.iter().map(|(n, _)| n.clone()).collect(),
+            objective: tangents.iter().map(|t| t.objective).collect(),
+            frequencies,
+            trim: tangents.iter().map(|t| t.unknowns).collect(),
+            stability,
+            trim_jacobian,
+            response_tangent,
         })
-        .collect::<Result<Vec<_>, _>>()?;
-    let state = TrimmedState::new(case, model, trimmed)?;
-    let (trim_jacobian, response_tangent, tangents) = state.design_tangents(&modal)?;
-    let stability = if with_stability {
-        Some(stability_sensitivities(
-            case, model, trimmed, &modal, &tangents,
-        )?)
-    } else {
-        None
-    };
-    Ok(AnalysisSensitivities {
-        variables: derivatives.iter().map(|(n, _)| n.clone()).collect(),
-        objective: tangents.iter().map(|t| t.objective).collect(),
-        frequencies,
-        trim: tangents.iter().map(|t| t.unknowns).collect(),
-        stability,
-        trim_jacobian,
-        response_tangent,
     })
 }
