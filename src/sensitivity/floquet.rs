@@ -58,10 +58,8 @@ pub fn stability_sensitivities(
     let mass_inv = stability_mass_inverse(&system, &index)?;
     let response = &trimmed.response;
 
-    let models: Vec<ModalModel<Dual64>> = modal
-        .iter()
-        .map(|t| ModalTangent::lift(model, Some(t)))
-        .collect();
+    let models: Vec<ModalModel<Dual64>> =
+        crate::parallel::map(modal.len(), |k| ModalTangent::lift(model, Some(&modal[k])));
     let flights: Vec<FlightCondition<Dual64>> = trimmed_tangents
         .iter()
         .map(|t| {

@@ -72,14 +72,13 @@ pub fn analysis_sensitivities(
             .enumerate()
             .map(|(i, l)| (l.clone(), d_freq.row(i).iter().copied().collect()))
             .collect();
-        let modal = dks
-            .iter()
-            .enumerate()
-            .map(|(v, d)| {
-                let per = blade.per_element(d, v)?;
-                ModalTangent::new(blade, model, parts, &per)
-            })
-            .collect::<Result<Vec<_>, _>>()?;
+        // The directions are independent: on the pool, collected in order.
+        let modal = crate::parallel::map(dks.len(), |v| {
+            let per = blade.per_element(&dks[v], v)?;
+            ModalTangent::new(blade, model, parts, &per)
+        })
+        .into_iter()
+        .collect::<Result<Vec<_>, _>>()?;
         let state = TrimmedState::new(case, model, trimmed)?;
         let (trim_jacobian, response_tangent, tangents) = state.design_tangents(&modal)?;
         let stability = if with_stability {

@@ -80,14 +80,12 @@ impl ModalTangent {
         let (dphi, _) = mode_tangents(asm0, &t0, phi, &lam)?;
         let structural_mass = congruence_tangent(phi, &dphi, &asm0.m, &t0.m);
         let coriolis = congruence_tangent(phi, &dphi, &asm0.g, &t0.g);
-        let stiffness_nodes = parts
-            .pitch_nodes
-            .iter()
-            .map(|a| {
-                let dk = blade.reduced_stiffness_tangent(a, dk_sec);
-                congruence_tangent(phi, &dphi, &a.k, &dk)
-            })
-            .collect();
+        // The pitch nodes are independent (most of this function's cost): on the pool.
+        let stiffness_nodes = crate::parallel::map(parts.pitch_nodes.len(), |j| {
+            let a = &parts.pitch_nodes[j];
+            let dk = blade.reduced_stiffness_tangent(a, dk_sec);
+            congruence_tangent(phi, &dphi, &a.k, &dk)
+        });
         let dq = &t0.recovery * phi + &asm0.recovery * &dphi;
         let shapes = model
             .points

@@ -340,10 +340,13 @@ impl<'a> TrimmedState<'a> {
         }
         let lu = jx.clone().lu();
         let amplitude = &self.trimmed.hub;
+        // The lifted models of all directions at once, on the pool (each lift is sequential).
+        let models = crate::parallel::map(tangents.len(), |k| {
+            ModalTangent::lift(self.model, Some(&tangents[k]))
+        });
         let mut out = Vec::with_capacity(tangents.len());
-        for t in tangents {
-            let model = ModalTangent::lift(self.model, Some(t));
-            let (mut xi, mut hub) = self.direction(&model, &[0.0; TRIM_UNKNOWNS])?;
+        for model in &models {
+            let (mut xi, mut hub) = self.direction(model, &[0.0; TRIM_UNKNOWNS])?;
             let rhs = DVector::from_column_slice(&hub.trim_residual);
             let dx = lu.solve(&(-rhs)).ok_or_else(|| AnalysisError::Trim {
                 message: "exact trim Jacobian is singular".into(),
