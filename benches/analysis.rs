@@ -16,6 +16,8 @@
 //! - `trimmed_response_cost/ntN_modesM`: the cost table over N_t = 2, 4, 8 and 5, 8, 12 modes.
 //! - `optimization/uncoupled_study`: the complete `optimization` job of
 //!   examples/optimization_uncoupled.json (target ≤ 2 s).
+//! - `optimization/uncoupled_study_finite_difference`: the same job with
+//!   `"gradients": "finite_difference"`, the paper's comparison for the complete optimization.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use rotoropt::analysis::{
@@ -153,6 +155,16 @@ fn bench(c: &mut Criterion) {
     g.bench_function("uncoupled_study", |b| {
         b.iter(|| {
             rotoropt::job::run(black_box(&study), None, &mut rotoropt::job::NullObserver).unwrap()
+        })
+    });
+    // The same study with central-difference gradients: the paper's measure of what exact
+    // sensitivities save (Lim & Chopra's 80 % less CPU time for the complete optimization).
+    let mut study_fd = study.clone();
+    study_fd["optimizer"]["gradients"] = json!("finite_difference");
+    g.bench_function("uncoupled_study_finite_difference", |b| {
+        b.iter(|| {
+            rotoropt::job::run(black_box(&study_fd), None, &mut rotoropt::job::NullObserver)
+                .unwrap()
         })
     });
     g.finish();
