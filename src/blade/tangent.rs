@@ -26,7 +26,7 @@
 
 use super::assembly::Assembled;
 use super::derivatives::StiffnessDerivative;
-use super::element::{elastic_stiffness, gauss_legendre, NDOF};
+use super::element::{elastic_stiffness, field_rows, gauss_legendre, strain_matrix, NDOF};
 use super::error::BladeError;
 use super::model::BladeModel;
 use nalgebra::{DMatrix, DVector, Matrix6};
@@ -91,7 +91,8 @@ impl BladeModel {
         dk
     }
 
-    /// dK_r = Rᵀ dK R alone (what the pitch nodes of the modal model need).
+    /// dK_r = Rᵀ dK R alone, through the full-DOF dK (the reference for
+    /// [`Self::projected_stiffness_tangent`], which the modal model's pitch nodes use).
     pub fn reduced_stiffness_tangent(
         &self,
         assembled: &Assembled,
@@ -100,6 +101,47 @@ impl BladeModel {
         let r = &assembled.recovery;
         let k = r.transpose() * (self.full_stiffness_tangent(assembled.pitch, dk_sec) * r);
         (&k + k.transpose()) * 0.5
+    }
+
+    /// Φᵀ dK_r Φ of [`Self::reduced_stiffness_tangent`] projected on the modes whose
+    /// full-DOF shapes are the columns of `shapes` (Q = R Φ, n_full × m), without forming dK_r:
+    ///
+    /// ```text
+    /// Qᵀ dK Q = Σ_elements Σ_Gauss w L (B Q_e)ᵀ dK_sec (B Q_e)
+    /// ```
+    ///
+    /// with B the strain matrix of `elastic_stiffness` and Q_e the element's rows of Q, then
+    /// symmetrized as dK_r is. The same quantity as Φᵀ dK_r Φ (to rounding), at a small
+    /// fraction of the cost of the full-DOF products: the modal model needs it at every
+    /// pitch node for every design direction.
+    pub fn projected_stiffness_tangent(
+        &self,
+        pitch: f64,
+        shapes: &DMatrix<f64>,
+        dk_sec: &[Matrix6<f64>],
+    ) -> DMatrix<f64> {
+        let m = shapes.ncols();
+        let mut out = DMatrix::zeros(m, m);
+        let gauss = gauss_legendre(self.gauss_points);
+        let mut q_e = DMatrix::zeros(NDOF, m);
+        for (e, geo) in self.geometries(pitch).iter().enumerate() {
+            if dk_sec[e].amax() == 0.0 {
+                continue;
+            }
+            for a in 0..NDOF {
+                q_e.row_mut(a)
+                    .copy_from(&shapes.row(Self::global_dof(e, a)));
+            }
+            let twist_rate = self.elements[e].props.twist_rate;
+            for &(xi, wt) in &gauss {
+                let f = field_rows(xi, geo.length);
+                let theta = geo.theta0 + twist_rate * xi * geo.length;
+                let strains = strain_matrix(&f, theta, twist_rate) * &q_e;
+                let weighted = dk_sec[e] * &strains;
+                out.gemm_tr(wt * geo.length, &strains, &weighted, 1.0);
+            }
+        }
+        (&out + out.transpose()) * 0.5
     }
 
     /// The reduced-matrix tangents of `assembled` for per-element dK_sec (see the module docs).
@@ -265,5 +307,30 @@ mod tests {
                 "dφ_{j}: err {err:e}"
             );
         }
+    }
+
+    /// The element-by-element projection equals Φᵀ dK_r Φ formed through the full-DOF dK_r
+    /// (an identity: Qᵀ dK Q with Q = RΦ and dK_r = Rᵀ dK R), to rounding: 1e-12 of the largest
+    /// entry. At a pitch node away from the basis pitch, with one element's tangent zero so
+    /// that the skipped elements are covered too.
+    #[test]
+    fn projected_stiffness_tangent_equals_the_full_dof_product() {
+        let b0 = blade(1.0);
+        let pitch = 0.31;
+        let a = b0.assemble(pitch, 1.0).unwrap();
+        let phi = modes_of(&b0.assemble(0.12, 1.0).unwrap(), 6)
+            .unwrap()
+            .shapes;
+        let mut d = vec![direction(); 4];
+        d[2] = Matrix6::zeros();
+        let full = phi.transpose() * b0.reduced_stiffness_tangent(&a, &d) * &phi;
+        let projected = b0.projected_stiffness_tangent(a.pitch, &(&a.recovery * &phi), &d);
+        let err = (&projected - &full).amax();
+        assert!(full.amax() > 0.0, "the tangent is live");
+        assert!(
+            err <= 1e-12 * full.amax(),
+            "err {err:e} of {:e}",
+            full.amax()
+        );
     }
 }

@@ -80,11 +80,14 @@ impl ModalTangent {
         let (dphi, _) = mode_tangents(asm0, &t0, phi, &lam)?;
         let structural_mass = congruence_tangent(phi, &dphi, &asm0.m, &t0.m);
         let coriolis = congruence_tangent(phi, &dphi, &asm0.g, &t0.g);
-        // The pitch nodes are independent (most of this function's cost): on the pool.
+        // dK̄_j = dΦᵀ K_j Φ + Φᵀ K_j dΦ + Φᵀ dK_j Φ, the last term projected on the modes
+        // element by element instead of through the full-DOF dK_j. The pitch nodes are
+        // independent: on the pool.
         let stiffness_nodes = crate::parallel::map(parts.pitch_nodes.len(), |j| {
             let a = &parts.pitch_nodes[j];
-            let dk = blade.reduced_stiffness_tangent(a, dk_sec);
-            congruence_tangent(phi, &dphi, &a.k, &dk)
+            let shapes = &a.recovery * phi;
+            let projected = blade.projected_stiffness_tangent(a.pitch, &shapes, dk_sec);
+            dphi.transpose() * (&a.k * phi) + projected + phi.transpose() * (&a.k * &dphi)
         });
         let dq = &t0.recovery * phi + &asm0.recovery * &dphi;
         let shapes = model
