@@ -274,6 +274,20 @@ fn add_btkb(acc: &mut EMat, b: &SMatrix<f64, 6, NDOF>, k: &Matrix6<f64>, dx: f64
     }
 }
 
+/// The quadrature of `∫ Bᵀ K_sec B dx` over one element: the weight w·L and the strain matrix
+/// B (with the local pitch θ₀ + θ′ξL) at each Gauss point.
+pub fn strain_quadrature<'a>(
+    geo: &'a ElementGeometry,
+    twist_rate: f64,
+    gauss: &'a [(f64, f64)],
+) -> impl Iterator<Item = (f64, SMatrix<f64, 6, NDOF>)> + 'a {
+    gauss.iter().map(move |&(xi, wt)| {
+        let f = field_rows(xi, geo.length);
+        let theta = geo.theta0 + twist_rate * xi * geo.length;
+        (wt * geo.length, strain_matrix(&f, theta, twist_rate))
+    })
+}
+
 /// Elastic stiffness alone, `∫ Bᵀ K_sec B dx`, for any 6×6 matrix (also a derivative dK_sec,
 /// since the integral is linear in K_sec).
 pub fn elastic_stiffness(
@@ -283,11 +297,8 @@ pub fn elastic_stiffness(
     gauss: &[(f64, f64)],
 ) -> EMat {
     let mut k = EMat::zeros();
-    for &(xi, wt) in gauss {
-        let f = field_rows(xi, geo.length);
-        let theta = geo.theta0 + twist_rate * xi * geo.length;
-        let b = strain_matrix(&f, theta, twist_rate);
-        add_btkb(&mut k, &b, k_sec, wt * geo.length);
+    for (dx, b) in strain_quadrature(geo, twist_rate, gauss) {
+        add_btkb(&mut k, &b, k_sec, dx);
     }
     k
 }

@@ -26,7 +26,7 @@
 
 use super::assembly::Assembled;
 use super::derivatives::StiffnessDerivative;
-use super::element::{elastic_stiffness, field_rows, gauss_legendre, strain_matrix, NDOF};
+use super::element::{elastic_stiffness, gauss_legendre, strain_quadrature, NDOF};
 use super::error::BladeError;
 use super::model::BladeModel;
 use nalgebra::{DMatrix, DVector, Matrix6};
@@ -110,7 +110,8 @@ impl BladeModel {
     /// Qᵀ dK Q = Σ_elements Σ_Gauss w L (B Q_e)ᵀ dK_sec (B Q_e)
     /// ```
     ///
-    /// with B the strain matrix of `elastic_stiffness` and Q_e the element's rows of Q, then
+    /// with B the strain matrix of `elastic_stiffness` ([`strain_quadrature`]) and Q_e the
+    /// element's rows of Q, then
     /// symmetrized as dK_r is. The same quantity as Φᵀ dK_r Φ (to rounding), at a small
     /// fraction of the cost of the full-DOF products: the modal model needs it at every
     /// pitch node for every design direction.
@@ -133,12 +134,10 @@ impl BladeModel {
                     .copy_from(&shapes.row(Self::global_dof(e, a)));
             }
             let twist_rate = self.elements[e].props.twist_rate;
-            for &(xi, wt) in &gauss {
-                let f = field_rows(xi, geo.length);
-                let theta = geo.theta0 + twist_rate * xi * geo.length;
-                let strains = strain_matrix(&f, theta, twist_rate) * &q_e;
+            for (dx, b) in strain_quadrature(geo, twist_rate, &gauss) {
+                let strains = b * &q_e;
                 let weighted = dk_sec[e] * &strains;
-                out.gemm_tr(wt * geo.length, &strains, &weighted, 1.0);
+                out.gemm_tr(dx, &strains, &weighted, 1.0);
             }
         }
         (&out + out.transpose()) * 0.5

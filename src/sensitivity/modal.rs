@@ -53,15 +53,24 @@ pub struct ModerateTangent {
     pub foreshortening: DMatrix<f64>,
 }
 
-/// `aᵀ B c + ...` helper: d(Φᵀ A Φ) = dΦᵀ A Φ + Φᵀ dA Φ + Φᵀ A dΦ.
+/// d(Φᵀ A Φ) = dΦᵀ A Φ + Φᵀ dA Φ + Φᵀ A dΦ.
 fn congruence_tangent(
     phi: &DMatrix<f64>,
     dphi: &DMatrix<f64>,
     a: &DMatrix<f64>,
     da: &DMatrix<f64>,
 ) -> DMatrix<f64> {
-    let a_phi = a * phi;
-    dphi.transpose() * &a_phi + phi.transpose() * (da * phi) + phi.transpose() * (a * dphi)
+    congruence_tangent_with(phi, dphi, a, phi.transpose() * (da * phi))
+}
+
+/// [`congruence_tangent`] with its middle term Φᵀ dA Φ already formed (`projected`).
+fn congruence_tangent_with(
+    phi: &DMatrix<f64>,
+    dphi: &DMatrix<f64>,
+    a: &DMatrix<f64>,
+    projected: DMatrix<f64>,
+) -> DMatrix<f64> {
+    dphi.transpose() * (a * phi) + projected + phi.transpose() * (a * dphi)
 }
 
 impl ModalTangent {
@@ -87,7 +96,7 @@ impl ModalTangent {
             let a = &parts.pitch_nodes[j];
             let shapes = &a.recovery * phi;
             let projected = blade.projected_stiffness_tangent(a.pitch, &shapes, dk_sec);
-            dphi.transpose() * (&a.k * phi) + projected + phi.transpose() * (&a.k * &dphi)
+            congruence_tangent_with(phi, &dphi, &a.k, projected)
         });
         let dq = &t0.recovery * phi + &asm0.recovery * &dphi;
         let shapes = model
