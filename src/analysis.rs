@@ -87,6 +87,20 @@ pub struct Case {
     /// The vehicle: weight, drag, CG, advance ratio, and the C_T ↔ load conversion.
     pub vehicle: Vehicle,
     pub settings: AnalysisSettings,
+    /// Read between the long steps: a raised flag stops the analysis with
+    /// [`AnalysisError::Cancelled`].
+    pub cancel: crate::cancel::CancelFlag,
+}
+
+impl Case {
+    /// `Err(Cancelled)` once the case's cancel flag is raised.
+    pub fn check_cancelled(&self) -> Result<(), AnalysisError> {
+        if self.cancel.is_raised() {
+            Err(AnalysisError::Cancelled)
+        } else {
+            Ok(())
+        }
+    }
 }
 
 /// Why an analysis failed. Each variant carries the diagnostics a user needs.
@@ -121,6 +135,18 @@ pub enum AnalysisError {
         lo_deg: f64,
         hi_deg: f64,
     },
+    /// The highest stability mode needs more RK4 steps than allowed (PHYSICS.md §8.2:
+    /// h·ω_max < 0.5).
+    #[error("the stability mode {mode} at {frequency_per_rev:.1}/rev needs {required} RK4 steps per rev (h·ω < 0.5, PHYSICS.md §8.2), more than the {limit} allowed; drop it from settings.stability_modes or stiffen less")]
+    StabilityStepLimit {
+        mode: String,
+        frequency_per_rev: f64,
+        required: usize,
+        limit: usize,
+    },
+    /// The case's cancel flag was raised.
+    #[error("cancelled")]
+    Cancelled,
 }
 
 impl AnalysisError {
@@ -135,6 +161,8 @@ impl AnalysisError {
             AnalysisError::PitchOutOfRange { .. } => "pitch-out-of-range",
             AnalysisError::StabilityMode { .. } => "mode-not-found",
             AnalysisError::Stability(_) => "stability-numerical",
+            AnalysisError::StabilityStepLimit { .. } => "stability-step-limit",
+            AnalysisError::Cancelled => "cancelled",
         }
     }
 }
@@ -190,18 +218,39 @@ pub fn modal_model_with_parts(
     blade: &BladeModel,
     settings: &AnalysisSettings,
 ) -> Result<(ModalModel, Modes, ModalParts), AnalysisError> {
+    modal_model_cancellable(blade, settings, &crate::cancel::CancelFlag::never())
+}
+
+/// [`modal_model_with_parts`] that reads `cancel` between its assemblies (on a fine mesh each
+/// of the 17 pitch nodes' assemblies takes a good fraction of a second).
+pub fn modal_model_cancellable(
+    blade: &BladeModel,
+    settings: &AnalysisSettings,
+    cancel: &crate::cancel::CancelFlag,
+) -> Result<(ModalModel, Modes, ModalParts), AnalysisError> {
+    let check = || {
+        if cancel.is_raised() {
+            Err(AnalysisError::Cancelled)
+        } else {
+            Ok(())
+        }
+    };
     let asm0 = blade.assemble(0.0, 1.0)?;
+    check()?;
     let n_compute = settings.modes_computed.min(asm0.k.nrows());
     let modes = crate::blade::modes::modes_of(&asm0, n_compute)?;
     let (phi, freqs) = select_modes(&modes, &settings.trim_modes)?;
     let (lo, hi) = DEFAULT_PITCH_RANGE;
     let mut pitch_nodes = Vec::with_capacity(DEFAULT_NODES);
+    check()?;
     let stiffness = PitchInterpolant::build(lo, hi, DEFAULT_NODES, |theta| {
+        check()?;
         let a = blade.assemble(theta, 1.0)?;
         let kbar = phi.transpose() * &a.k * &phi;
         pitch_nodes.push(a);
-        Ok::<_, BladeError>(kbar)
+        Ok::<_, AnalysisError>(kbar)
     })?;
+    check()?;
     let coriolis = phi.transpose() * &asm0.g * &phi;
     let structural_mass = phi.transpose() * &asm0.m * &phi;
     let mut points = Vec::new();
@@ -364,6 +413,7 @@ pub fn evaluate_with_factor(
     xi0: &DVector<f64>,
     factor: Option<Arc<FetFactor>>,
 ) -> Result<Evaluation, AnalysisError> {
+    case.check_cancelled()?;
     let flight = flight_condition(case, x);
     check_pitch_range(model, x)?;
     let system = RotorSystem::new(model, &flight);
@@ -511,6 +561,7 @@ impl CoupledRotor<'_> {
 impl CoupledProblem for CoupledRotor<'_> {
     type Error = AnalysisError;
     fn fet_residual(&self, x: &[f64], xi: &DVector<f64>) -> Result<DVector<f64>, AnalysisError> {
+        self.case.check_cancelled()?;
         self.at(x, |system| {
             Ok(fet_residual(system, &self.case.settings.fet, xi, false)?.0)
         })
@@ -520,6 +571,7 @@ impl CoupledProblem for CoupledRotor<'_> {
         x: &[f64],
         xi: &DVector<f64>,
     ) -> Result<(DVector<f64>, FetFactor), AnalysisError> {
+        self.case.check_cancelled()?;
         self.at(x, |system| {
             let (r, j) = fet_residual(system, &self.case.settings.fet, xi, true)?;
             let f = FetFactor::new(
@@ -539,6 +591,7 @@ impl CoupledProblem for CoupledRotor<'_> {
         Some(fet_control_derivative(self.case, self.model, x, xi))
     }
     fn trim_residual(&self, x: &[f64], xi: &DVector<f64>) -> Result<Vec<f64>, AnalysisError> {
+        self.case.check_cancelled()?;
         let (loads, hub) = self.at(x, |system| {
             hub_loads_of(self.case, system, &self.template(xi)?)
         })?;
@@ -1032,8 +1085,10 @@ pub fn stability(
     crate::parallel::on_pool(|| {
         let x = trimmed.trim_unknowns();
         let flight = flight_condition(case, &x);
+        case.check_cancelled()?;
         let labels = &case.settings.stability_modes;
         let mut lin = LinearizedRotor::new(model, &flight, &trimmed.response, labels)?;
+        let settings = floquet_settings(case, model, &lin.index)?;
         let coords: Vec<_> = lin
             .index
             .iter()
@@ -1044,11 +1099,48 @@ pub fn stability(
                 )
             })
             .collect();
-        Ok(crate::stability::analyze(
-            &mut lin,
-            &coords,
-            &case.settings.floquet,
-        )?)
+        let modes = crate::stability::analyze(&mut lin, &coords, &settings)?;
+        case.check_cancelled()?;
+        Ok(modes)
+    })
+}
+
+/// The RK4 settings of the stability analysis (PHYSICS.md §8.2): the configured steps per rev,
+/// raised where needed so that the step resolves the highest retained modal frequency,
+/// h·ω_max < 0.5 with h = 2π/N, with a 10 % margin because the aerodynamic terms move the
+/// Floquet frequencies a little from the modal ones. A stiff blade (a torsion mode at hundreds
+/// /rev) would otherwise make the explicit integration diverge; past
+/// `settings.floquet.max_steps_per_period` the analysis refuses with the mode that asks for it.
+pub fn floquet_settings(
+    case: &Case,
+    model: &ModalModel,
+    index: &[usize],
+) -> Result<crate::stability::TransitionSettings, AnalysisError> {
+    let configured = case.settings.floquet.steps_per_period;
+    let Some((mode, w_max)) = index
+        .iter()
+        .map(|&i| (&model.labels[i], model.frequencies[i].abs()))
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+    else {
+        return Ok(case.settings.floquet);
+    };
+    let required = (1.1 * 4.0 * std::f64::consts::PI * w_max).ceil() as usize;
+    let limit = case
+        .settings
+        .floquet
+        .max_steps_per_period
+        .min(crate::stability::MAX_STEPS_PER_PERIOD);
+    if required > limit {
+        return Err(AnalysisError::StabilityStepLimit {
+            mode: mode.clone(),
+            frequency_per_rev: w_max,
+            required,
+            limit,
+        });
+    }
+    Ok(crate::stability::TransitionSettings {
+        steps_per_period: configured.max(required),
+        max_steps_per_period: limit,
     })
 }
 
@@ -1119,36 +1211,58 @@ pub fn sensitivities_json(
     })
 }
 
+/// The stored form of an analysis failure: a job error with the stage's code and diagnostics
+/// (the trim's last residuals and iterations, the response's).
+pub fn analysis_job_error(e: AnalysisError) -> crate::job::JobError {
+    use serde_json::json;
+    if matches!(e, AnalysisError::Cancelled) {
+        return crate::job::JobError::Cancelled;
+    }
+    let details = match &e {
+        AnalysisError::Trim {
+            residual,
+            iterations,
+            ..
+        } => {
+            json!({"residual": residual, "iterations": iterations})
+        }
+        AnalysisError::Response(FetError::NotConverged {
+            iterations,
+            residual,
+        }) => {
+            json!({"iterations": iterations, "residual": residual})
+        }
+        AnalysisError::StabilityStepLimit {
+            mode,
+            frequency_per_rev,
+            required,
+            limit,
+        } => json!({"mode": mode, "frequency_per_rev": frequency_per_rev,
+                     "required_steps": required, "limit": limit}),
+        _ => json!({}),
+    };
+    crate::job::JobError::Numerical {
+        code: e.code().into(),
+        message: e.to_string(),
+        details,
+    }
+}
+
 /// Run an `analysis` job document and build its result JSON (DESIGN.md §3.3 fixed keys:
-/// `frequencies`, `trim`, `hub_loads_4p`, `objective`).
+/// `frequencies`, `trim`, `hub_loads_4p`, `objective`). `cancel` is read between the long
+/// steps.
+///
+/// A failure of the stability part does not lose what was computed before it: the result keeps
+/// the trim, the hub loads and J, and `stability` holds the typed error
+/// (`{"error": {"code", "message", "details"}}`) in place of the modes, with a warning.
 pub fn run_analysis_job(
     spec: &serde_json::Value,
+    cancel: &crate::cancel::CancelFlag,
 ) -> Result<serde_json::Value, crate::job::JobError> {
     use serde_json::json;
-    let (job, case, nd) = crate::spec::analysis::case_from_job(spec)?;
-    let failed = |e: AnalysisError| {
-        let details = match &e {
-            AnalysisError::Trim {
-                residual,
-                iterations,
-                ..
-            } => {
-                json!({"residual": residual, "iterations": iterations})
-            }
-            AnalysisError::Response(FetError::NotConverged {
-                iterations,
-                residual,
-            }) => {
-                json!({"iterations": iterations, "residual": residual})
-            }
-            _ => json!({}),
-        };
-        crate::job::JobError::Numerical {
-            code: e.code().into(),
-            message: e.to_string(),
-            details,
-        }
-    };
+    let (job, mut case, nd) = crate::spec::analysis::case_from_job(spec)?;
+    case.cancel = cancel.clone();
+    let failed = analysis_job_error;
     let derivatives = if job.sensitivities {
         let d = job
             .blade
@@ -1165,7 +1279,7 @@ pub fn run_analysis_job(
         Vec::new()
     };
     let (model, modes, parts) =
-        modal_model_with_parts(&case.blade, &case.settings).map_err(failed)?;
+        modal_model_cancellable(&case.blade, &case.settings, &case.cancel).map_err(failed)?;
     let trimmed = trimmed_response(&case, &model).map_err(failed)?;
     let frequencies: Vec<_> = modes
         .frequencies
@@ -1204,10 +1318,11 @@ pub fn run_analysis_job(
             "fet_iterations": trimmed.response.info.iterations,
         },
     });
-    let modes = if derivatives.is_empty() {
-        stability(&case, &model, &trimmed).map_err(failed)?
+    let mut warnings: Vec<String> = Vec::new();
+    let stability_part = if derivatives.is_empty() {
+        stability(&case, &model, &trimmed)
     } else {
-        let s = crate::sensitivity::analysis_sensitivities(
+        match crate::sensitivity::analysis_sensitivities(
             &case,
             &model,
             &modes,
@@ -1215,24 +1330,56 @@ pub fn run_analysis_job(
             &trimmed,
             &derivatives,
             true,
-        )
-        .map_err(failed)?;
-        out["sensitivities"] = sensitivities_json(&s, 10);
-        s.stability.map(|st| st.modes).unwrap_or_default()
+        ) {
+            Ok(s) => {
+                out["sensitivities"] = sensitivities_json(&s, 10);
+                Ok(s.stability.map(|st| st.modes).unwrap_or_default())
+            }
+            Err(AnalysisError::Cancelled) => Err(AnalysisError::Cancelled),
+            Err(e) => {
+                // The sensitivities failed (a defective multiplier, a non-finite stage): keep
+                // the analysis, report the error where the sensitivities would be.
+                warnings.push(format!("sensitivities: {e}"));
+                out["sensitivities"] = json!({"error": failed(e).to_json()});
+                stability(&case, &model, &trimmed)
+            }
+        }
     };
-    out["stability"] = json!({
-        "modes": explicit(&modes),
-        "steps_per_rev": case.settings.floquet.steps_per_period,
-        "linearized_about": match case.settings.structure {
-            StructuralModel::Linear => "trimmed periodic response; modal basis at the undeformed blade (Option B linear structure)",
-            StructuralModel::ModerateDeflection => "trimmed periodic response, moderate-deflection terms linearized about it; modal basis at the undeformed blade",
-        },
-        "structure": case.settings.structure,
-    });
+    let steps = stability_index(&model, &case.settings.stability_modes)
+        .ok()
+        .and_then(|index| floquet_settings(&case, &model, &index).ok())
+        .map_or(case.settings.floquet.steps_per_period, |s| {
+            s.steps_per_period
+        });
+    let linearized_about = match case.settings.structure {
+        StructuralModel::Linear => "trimmed periodic response; modal basis at the undeformed blade (Option B linear structure)",
+        StructuralModel::ModerateDeflection => "trimmed periodic response, moderate-deflection terms linearized about it; modal basis at the undeformed blade",
+    };
+    out["stability"] = match stability_part {
+        Ok(modes) => json!({
+            "modes": explicit(&modes),
+            "steps_per_rev": steps,
+            "linearized_about": linearized_about,
+            "structure": case.settings.structure,
+        }),
+        Err(AnalysisError::Cancelled) => return Err(crate::job::JobError::Cancelled),
+        Err(e) => {
+            warnings.push(format!("stability: {e}"));
+            json!({
+                "error": failed(e).to_json(),
+                "steps_per_rev": steps,
+                "linearized_about": linearized_about,
+                "structure": case.settings.structure,
+            })
+        }
+    };
     if let Some(spar) = &job.blade.spar {
         if let Ok(v) = crate::section::evaluate_json(spar, false) {
             out["section"] = v;
         }
+    }
+    if !warnings.is_empty() {
+        out["warnings"] = json!(warnings);
     }
     Ok(out)
 }

@@ -20,6 +20,7 @@
 pub mod aero;
 pub mod analysis;
 pub mod blade;
+pub mod cancel;
 pub mod job;
 pub mod json;
 pub mod linalg;

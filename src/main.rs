@@ -36,6 +36,8 @@ enum Command {
         )]
         database_url: String,
         #[command(flatten)]
+        limits: HttpArgs,
+        #[command(flatten)]
         work: WorkArgs,
     },
     /// Run workers only, against a shared database.
@@ -94,6 +96,85 @@ struct WorkArgs {
     /// Sleep after each stored iteration, in ms (throttle for tests/demos; 0 = off).
     #[arg(long, env = "ROTOROPT_ITERATION_DELAY_MS", default_value_t = 0)]
     iteration_delay_ms: u64,
+    /// How often a running job's cancel flag is read from the database, in ms.
+    #[arg(long, env = "ROTOROPT_CANCEL_POLL_MS", default_value_t = 500)]
+    cancel_poll_ms: u64,
+    /// Longest wait for a pooled database connection, in ms (then 503).
+    #[arg(long, env = "ROTOROPT_DB_ACQUIRE_TIMEOUT_MS", default_value_t = 5_000)]
+    db_acquire_timeout_ms: u64,
+    /// SQLite: how long a writer waits for the write lock, in ms (then 503).
+    #[arg(long, env = "ROTOROPT_DB_BUSY_TIMEOUT_MS", default_value_t = 5_000)]
+    db_busy_timeout_ms: u64,
+    /// PostgreSQL statement_timeout, in ms.
+    #[arg(
+        long,
+        env = "ROTOROPT_DB_STATEMENT_TIMEOUT_MS",
+        default_value_t = 30_000
+    )]
+    db_statement_timeout_ms: u64,
+    /// PostgreSQL lock_timeout, in ms.
+    #[arg(long, env = "ROTOROPT_DB_LOCK_TIMEOUT_MS", default_value_t = 3_000)]
+    db_lock_timeout_ms: u64,
+    /// PostgreSQL idle_in_transaction_session_timeout, in ms.
+    #[arg(
+        long,
+        env = "ROTOROPT_DB_IDLE_IN_TRANSACTION_TIMEOUT_MS",
+        default_value_t = 10_000
+    )]
+    db_idle_in_transaction_timeout_ms: u64,
+    /// Database connections per pool.
+    #[arg(long, env = "ROTOROPT_DB_MAX_CONNECTIONS", default_value_t = 10)]
+    db_max_connections: u32,
+}
+
+/// Limits of the HTTP API (docs/service.md lists each with its default).
+#[derive(Args)]
+struct HttpArgs {
+    /// Largest estimated CPU time of one job, seconds (larger → 422).
+    #[arg(long, env = "ROTOROPT_MAX_JOB_CPU_SECONDS", default_value_t = 3600.0)]
+    max_job_cpu_seconds: f64,
+    /// Largest estimated result of one job, bytes (larger → 422).
+    #[arg(long, env = "ROTOROPT_MAX_RESULT_BYTES", default_value_t = 64 << 20)]
+    max_result_bytes: u64,
+    /// Largest POST /v1/jobs body, bytes (larger → 413).
+    #[arg(long, env = "ROTOROPT_MAX_BODY_BYTES", default_value_t = 8 << 20)]
+    max_body_bytes: usize,
+    /// Longest time to receive a request's headers, ms (then the connection is closed).
+    #[arg(
+        long,
+        env = "ROTOROPT_HEADER_READ_TIMEOUT_MS",
+        default_value_t = 10_000
+    )]
+    header_read_timeout_ms: u64,
+    /// Longest pause while receiving a request body, ms (then 408).
+    #[arg(long, env = "ROTOROPT_BODY_READ_TIMEOUT_MS", default_value_t = 30_000)]
+    body_read_timeout_ms: u64,
+    /// Longest time to answer a request, ms (then 503).
+    #[arg(long, env = "ROTOROPT_REQUEST_TIMEOUT_MS", default_value_t = 30_000)]
+    request_timeout_ms: u64,
+    /// Most open connections (more are closed at once).
+    #[arg(long, env = "ROTOROPT_MAX_CONNECTIONS", default_value_t = 1024)]
+    max_connections: usize,
+    /// Most open event streams (more get 503).
+    #[arg(long, env = "ROTOROPT_MAX_EVENT_STREAMS", default_value_t = 256)]
+    max_event_streams: usize,
+    /// How long shutdown waits for open requests and streams, ms.
+    #[arg(long, env = "ROTOROPT_SHUTDOWN_GRACE_MS", default_value_t = 10_000)]
+    shutdown_grace_ms: u64,
+}
+
+impl HttpArgs {
+    fn apply(&self, c: &mut Config) {
+        c.max_job_cpu_seconds = self.max_job_cpu_seconds;
+        c.max_result_bytes = self.max_result_bytes as f64;
+        c.max_body_bytes = self.max_body_bytes;
+        c.header_read_timeout = Duration::from_millis(self.header_read_timeout_ms);
+        c.body_read_timeout = Duration::from_millis(self.body_read_timeout_ms);
+        c.request_timeout = Duration::from_millis(self.request_timeout_ms);
+        c.max_connections = self.max_connections;
+        c.max_event_streams = self.max_event_streams;
+        c.shutdown_grace = Duration::from_millis(self.shutdown_grace_ms);
+    }
 }
 
 impl WorkArgs {
@@ -108,6 +189,14 @@ impl WorkArgs {
         c.max_attempts = self.max_attempts;
         c.retry_backoff = Duration::from_millis(self.retry_backoff_ms);
         c.iteration_delay = Duration::from_millis(self.iteration_delay_ms);
+        c.cancel_poll = Duration::from_millis(self.cancel_poll_ms);
+        c.db.acquire_timeout = Duration::from_millis(self.db_acquire_timeout_ms);
+        c.db.busy_timeout = Duration::from_millis(self.db_busy_timeout_ms);
+        c.db.statement_timeout = Duration::from_millis(self.db_statement_timeout_ms);
+        c.db.lock_timeout = Duration::from_millis(self.db_lock_timeout_ms);
+        c.db.idle_in_transaction_timeout =
+            Duration::from_millis(self.db_idle_in_transaction_timeout_ms);
+        c.db.max_connections = self.db_max_connections;
     }
 }
 
@@ -160,11 +249,13 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Serve {
             bind,
             database_url,
+            limits,
             work,
         } => {
             init_tracing();
             let mut c = Config::new(database_url);
             c.bind = Some(bind);
+            limits.apply(&mut c);
             work.apply(&mut c);
             runtime()?.block_on(async {
                 let app = Application::build(c).await?;

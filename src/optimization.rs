@@ -25,7 +25,7 @@
 //!  "optimizer": {"max_cycles": 15, "gradients": "exact"}}
 //! ```
 
-use crate::analysis::{modal_model_with_parts, stability, trimmed_response_from, TrimStart};
+use crate::analysis::{modal_model_cancellable, stability, trimmed_response_from, TrimStart};
 use crate::job::{JobError, JobObserver};
 use crate::optimize::observer::{Observer, ObserverStop, OptimizerState};
 use crate::optimize::problem::{DesignSpace, Evaluation, Problem, ProblemError};
@@ -154,6 +154,28 @@ pub struct OptimizationPlan {
     space: DesignSpace,
     constraints: ConstraintSpec,
     optimizer: OptimizerSpec,
+    /// The sizes of one analysis, for the cost estimate.
+    analysis_size: crate::job::cost::AnalysisSize,
+}
+
+impl OptimizationPlan {
+    /// The sizes that drive this optimization's cost ([`crate::job::cost`]).
+    pub fn size(&self) -> crate::job::cost::OptimizationSize {
+        let constraints = 2 * self.constraints.frequencies.len()
+            + self
+                .constraints
+                .stability
+                .as_ref()
+                .map_or(0, |s| s.modes.len());
+        crate::job::cost::OptimizationSize {
+            analysis: self.analysis_size,
+            max_cycles: self.optimizer.max_cycles,
+            design_variables: self.names.len(),
+            constraints,
+            finite_difference: self.optimizer.gradients == GradientMethod::FiniteDifference,
+            starts: 1,
+        }
+    }
 }
 
 const OPT_MEMBERS: [&str; 3] = ["design_variables", "constraints", "optimizer"];
@@ -237,7 +259,8 @@ pub fn plan(spec: &Value) -> Result<OptimizationPlan, ValidationErrors> {
         }
     }
     e.into_result()?;
-    crate::spec::analysis::case_from_job(&analysis)?;
+    let (job, case, _) = crate::spec::analysis::case_from_job(&analysis)?;
+    let analysis_size = crate::spec::analysis::analysis_size(&job, &case);
     let space = DesignSpace::new(names.clone(), lower, upper)
         .map_err(|err| ValidationErrors::single("/design_variables", err.to_string()))?;
     Ok(OptimizationPlan {
@@ -247,6 +270,7 @@ pub fn plan(spec: &Value) -> Result<OptimizationPlan, ValidationErrors> {
         space,
         constraints: members.constraints,
         optimizer: members.optimizer,
+        analysis_size,
     })
 }
 
@@ -281,17 +305,19 @@ fn analyse(
     x: &[f64],
     with_gradients: bool,
     start: Option<&TrimStart>,
+    cancel: &crate::cancel::CancelFlag,
 ) -> Result<Point, ProblemError> {
     let doc = with_design(&plan.analysis, plan.names.iter().zip(x));
     let (job, mut case, nd) =
         crate::spec::analysis::case_from_job(&doc).map_err(|e| ProblemError::new(e.to_string()))?;
+    case.cancel = cancel.clone();
     if plan.optimizer.gradients == GradientMethod::FiniteDifference {
         // Tight trim so finite differences of trimmed quantities are not solver noise (§9.5).
         case.settings.trim.tolerance = case.settings.trim.tolerance.min(1e-9);
     }
     let fail = |e: crate::analysis::AnalysisError| ProblemError::new(format!("{}: {e}", e.code()));
     let (model, modes, parts) =
-        modal_model_with_parts(&case.blade, &case.settings).map_err(fail)?;
+        modal_model_cancellable(&case.blade, &case.settings, &case.cancel).map_err(fail)?;
     let trimmed = trimmed_response_from(&case, &model, start).map_err(fail)?;
     // The Floquet sensitivities are most of a gradient's cost: compute them only when a
     // stability constraint is near active (g ≥ the threshold), as CONMIN differentiates only its
@@ -411,12 +437,14 @@ struct RotorProblem<'a> {
     /// The last converged trim with its exact Jacobian: each design's trim starts from its
     /// neighbour's (a few analyses instead of a cold start's dozen).
     start: Option<TrimStart>,
+    /// Read inside every analysis.
+    cancel: crate::cancel::CancelFlag,
 }
 
 impl Problem for RotorProblem<'_> {
     fn evaluate(&mut self, x: &[f64]) -> Result<Evaluation, ProblemError> {
         let exact = self.plan.optimizer.gradients == GradientMethod::Exact;
-        let point = analyse(self.plan, x, exact, self.start.as_ref())?;
+        let point = analyse(self.plan, x, exact, self.start.as_ref(), &self.cancel)?;
         self.start = Some(point.trim.clone());
         let (dj, dg) = match point.gradients {
             Some(grads) => grads,
@@ -432,8 +460,8 @@ impl Problem for RotorProblem<'_> {
                     let mut xm = x.to_vec();
                     xp[i] += h;
                     xm[i] -= h;
-                    let p = analyse(self.plan, &xp, false, self.start.as_ref())?;
-                    let q = analyse(self.plan, &xm, false, self.start.as_ref())?;
+                    let p = analyse(self.plan, &xp, false, self.start.as_ref(), &self.cancel)?;
+                    let q = analyse(self.plan, &xm, false, self.start.as_ref(), &self.cancel)?;
                     dj[i] = (p.objective - q.objective) / (2.0 * h);
                     for (k, row) in dg.iter_mut().enumerate() {
                         row[i] = (p.constraints[k].1 - q.constraints[k].1) / (2.0 * h);
@@ -528,6 +556,7 @@ pub fn run_optimization_job(
         ..SaoSettings::default()
     };
     let skip_through = resume.as_ref().map(|r| r.iteration);
+    let cancel = observer.cancel_flag();
     let mut bridge = Bridge {
         job: observer,
         exact_threshold: (plan.optimizer.gradients == GradientMethod::Exact)
@@ -541,6 +570,7 @@ pub fn run_optimization_job(
     let problem = RotorProblem {
         plan: &plan,
         start: None,
+        cancel: cancel.clone(),
     };
     let outcome = match resume {
         Some(r) => {
@@ -563,7 +593,7 @@ pub fn run_optimization_job(
     if let Some(e) = bridge.error.take() {
         return Err(e);
     }
-    if bridge.cancelled {
+    if bridge.cancelled || cancel.is_raised() {
         return Err(JobError::Cancelled);
     }
     let result = outcome.map_err(|e| JobError::Numerical {
@@ -572,7 +602,7 @@ pub fn run_optimization_job(
         details: json!({}),
     })?;
     let optimum_doc = with_design(&plan.analysis, &result.design);
-    let analysis = crate::analysis::run_analysis_job(&optimum_doc)?;
+    let analysis = crate::analysis::run_analysis_job(&optimum_doc, &cancel)?;
     Ok(json!({
         "status": result.termination,
         "optimum": {"design": crate::json::to_value(&result.design), "analysis": analysis},

@@ -106,3 +106,101 @@ fn non_converged_trim_is_a_typed_error_with_residuals() {
     let e = job::validate(&bad).unwrap_err();
     assert_eq!(e.errors[0].path, "/flight/advance_ratio");
 }
+
+/// A very stiff blade (EI and GJ × 1000, the hardening issue's case: 2T near 420/rev) used to
+/// make the fixed 360-step RK4 diverge and lose the whole analysis. The step now follows the
+/// highest retained modal frequency, h·ω_max < 0.5 (PHYSICS.md §8.2), and the result at that
+/// step passes a step-halving check on the modes the step resolves well (h·ω < 0.25): doubling
+/// the steps moves their decay rates by < 1e-4 /rev and their frequencies by < 1e-5 relative,
+/// and the lightly damped lag modes that the stability constraint reads by < 1e-6 /rev.
+///
+/// The modes near the bound are stable but not converged: RK4's amplification of an undamped
+/// oscillation is |R(iy)| ≈ 1 − y⁶/144 per step (y = h·ω), an artificial decay of
+/// ≈ N·y⁶/(144·2π) /rev. At y = 0.45 over the 5,770 steps this blade gets, that is 0.05 /rev,
+/// and 2T's σ moves from −0.517 to −0.469 when the steps are doubled (recorded in
+/// docs/stability.md).
+
+#[test]
+fn a_stiff_blade_gets_a_step_that_resolves_its_highest_mode() {
+    let base = job::run(&paper(), None, &mut NullObserver).unwrap();
+    let mut constants = serde_json::Map::new();
+    for (k, v) in base["section"].as_object().unwrap() {
+        if k.starts_with('K') || k.starts_with("E") || k.starts_with("G") {
+            let factor = if ["EIy", "EIz", "GJ"].contains(&k.as_str()) {
+                1000.0
+            } else {
+                1.0
+            };
+            constants.insert(k.clone(), serde_json::json!(v.as_f64().unwrap() * factor));
+        }
+    }
+    let mut doc = paper();
+    let blade = doc["blade"].as_object_mut().unwrap();
+    blade.remove("spar");
+    blade.insert("section_constants".into(), Value::Object(constants));
+    let r = job::run(&doc, None, &mut NullObserver).unwrap();
+    // The trim and the hub loads are there whatever the stability part did.
+    assert!(num(&r, "/objective") > 0.0);
+    assert!(r["trim"]["theta0_deg"].is_number());
+    let steps = num(&r, "/stability/steps_per_rev");
+    let w_max = r["stability"]["modes"]
+        .as_array()
+        .expect("the stability part succeeded")
+        .iter()
+        .map(|m| num(m, "/frequency_per_rev"))
+        .fold(0.0, f64::max);
+    assert!(w_max > 100.0, "a stiff blade: ω_max = {w_max}/rev");
+    assert!(
+        2.0 * std::f64::consts::PI / steps * w_max < 0.5,
+        "{steps} steps for {w_max}/rev"
+    );
+    let mut doubled = doc.clone();
+    doubled["settings"] = serde_json::json!({"floquet": {"steps_per_period": 2 * steps as usize}});
+    let r2 = job::run(&doubled, None, &mut NullObserver).unwrap();
+    for (a, b) in r["stability"]["modes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(r2["stability"]["modes"].as_array().unwrap())
+    {
+        let (s1, s2) = (num(a, "/real_part"), num(b, "/real_part"));
+        let (w1, w2) = (num(a, "/frequency_per_rev"), num(b, "/frequency_per_rev"));
+        assert!(s1.is_finite() && w1.is_finite(), "{a}");
+        if 2.0 * std::f64::consts::PI / steps * w1 < 0.25 {
+            assert!((s1 - s2).abs() < 1e-4, "{}: {s1} against {s2}", a["mode"]);
+            assert!(
+                (w1 - w2).abs() < 1e-5 * w2,
+                "{}: {w1} against {w2}",
+                a["mode"]
+            );
+        }
+        if a["mode"].as_str().unwrap().ends_with('L') {
+            assert!((s1 - s2).abs() < 1e-6, "{}: {s1} against {s2}", a["mode"]);
+        }
+    }
+}
+
+/// A stability part that cannot be computed is reported beside the trim and hub loads, as a
+/// typed error, instead of failing the analysis: here the highest mode of the paper's blade
+/// (2T near 13/rev) needs more steps than a cap of 100 allows.
+#[test]
+fn a_failed_stability_part_keeps_the_trim() {
+    let mut doc = paper();
+    doc["settings"] =
+        serde_json::json!({"floquet": {"steps_per_period": 50, "max_steps_per_period": 100}});
+    let r = job::run(&doc, None, &mut NullObserver).unwrap();
+    assert!(num(&r, "/objective") > 0.0);
+    assert!(r["trim"]["theta0_deg"].is_number());
+    let e = &r["stability"]["error"];
+    assert_eq!(e["code"], "stability-step-limit", "{}", r["stability"]);
+    assert_eq!(e["details"]["mode"], "2T", "{e}");
+    assert!(
+        e["details"]["required_steps"].as_u64().unwrap() > 100,
+        "{e}"
+    );
+    assert!(e["message"]
+        .as_str()
+        .unwrap()
+        .contains("settings.stability_modes"));
+    assert!(r["warnings"][0].as_str().unwrap().starts_with("stability"));
+}

@@ -1,6 +1,6 @@
 //! The `modes` job contract (brief; DESIGN.md §3.3 fixed keys) and typed validation errors.
 
-use rotoropt::blade::{run_modes_job, ModesJobError};
+use rotoropt::job::modes::{run_modes_job, ModesJobError};
 use serde_json::{json, Value};
 
 fn contract() -> Value {

@@ -110,7 +110,7 @@ fn validation_errors_name_json_paths() {
     let path_of = |doc: Value| -> String {
         match job::validate(&doc) {
             Err(e) => e.errors[0].path.clone(),
-            Ok(()) => panic!("accepted {doc}"),
+            Ok(_) => panic!("accepted {doc}"),
         }
     };
     assert_eq!(path_of(json!({"kind": "nope"})), "/kind");

@@ -7,7 +7,7 @@
 mod common;
 
 use common::{Backend, TestDb};
-use rotoropt::job::{JobError, JobObserver, ResumeFrom};
+use rotoropt::job::{JobCost, JobError, JobObserver, ResumeFrom, Validated};
 use rotoropt::service::jobs::JobRunner;
 use rotoropt::service::Application;
 use rotoropt::spec::ValidationErrors;
@@ -18,9 +18,12 @@ use std::time::Duration;
 struct PanicOnDemand;
 
 impl JobRunner for PanicOnDemand {
-    fn validate(&self, spec: &Value) -> Result<(), ValidationErrors> {
+    fn validate(&self, spec: &Value) -> Result<Validated, ValidationErrors> {
         match spec.get("kind") {
-            Some(Value::String(_)) => Ok(()),
+            Some(Value::String(k)) => Ok(Validated {
+                kind: k.clone(),
+                cost: JobCost::default(),
+            }),
             _ => Err(ValidationErrors::single("/kind", "missing")),
         }
     }

@@ -11,14 +11,12 @@
 //! * [`modes`] — `K φ = ω² M φ` (§3.6), labels by kinetic-energy fractions.
 //! * [`fan`] — fan plot with MAC tracking (§3.6).
 //! * [`derivatives`] — exact dω/dK_sec (§9.2).
-//! * [`job`] — the `modes` job kind (SI spec → nondimensional model → JSON result).
 
 pub mod assembly;
 pub mod derivatives;
 pub mod element;
 pub mod error;
 pub mod fan;
-pub mod job;
 pub mod model;
 pub mod moderate;
 pub mod modes;
@@ -29,7 +27,6 @@ pub use derivatives::{FrequencyDerivatives, StiffnessDerivative};
 pub use element::SectionProps;
 pub use error::BladeError;
 pub use fan::{FanBranch, FanPlot, FanSettings};
-pub use job::{run_modes_job, ModesJobError};
 pub use model::{BladeElement, BladeModel, MAX_ELEMENTS};
 pub use modes::{ModeSettings, Modes};
 pub use tangent::{mode_tangents, ReducedTangent};

@@ -63,9 +63,15 @@ pub struct NotationError {
 pub const MAX_REPEAT: usize = 1000;
 /// Largest number of plies a laminate may expand to.
 pub const MAX_PLIES: usize = 10_000;
+/// Deepest nesting of groups accepted. The paper's sequences nest two deep; the parser is
+/// recursive, so without a bound a string of thousands of `(` would exhaust the thread's stack.
+pub const MAX_NESTING: usize = 16;
+/// Longest stacking-sequence text accepted, in characters.
+pub const MAX_TEXT_CHARS: usize = 4096;
 
 /// Parse a whole stacking sequence into its plies (outer face first).
 pub fn parse_laminate(text: &str) -> Result<Vec<PlyAngle>, NotationError> {
+    check_text_len(text)?;
     let mut p = Parser::new(text);
     p.skip_ws();
     if p.peek().is_none() {
@@ -81,6 +87,7 @@ pub fn parse_laminate(text: &str) -> Result<Vec<PlyAngle>, NotationError> {
 
 /// Parse a single ply angle such as `"45"`, `"-theta1"` (an entry of a JSON ply array).
 pub fn parse_angle(text: &str) -> Result<PlyAngle, NotationError> {
+    check_text_len(text)?;
     let mut p = Parser::new(text);
     p.skip_ws();
     let plies = p.angle()?;
@@ -97,9 +104,22 @@ pub fn parse_angle(text: &str) -> Result<PlyAngle, NotationError> {
     }
 }
 
+fn check_text_len(text: &str) -> Result<(), NotationError> {
+    // Checked before the characters are collected, so an over-long text costs nothing.
+    match text.char_indices().nth(MAX_TEXT_CHARS) {
+        Some(_) => Err(NotationError {
+            position: MAX_TEXT_CHARS,
+            message: format!("longer than {MAX_TEXT_CHARS} characters"),
+        }),
+        None => Ok(()),
+    }
+}
+
 struct Parser {
     chars: Vec<char>,
     pos: usize,
+    /// Groups open at the current position.
+    depth: usize,
 }
 
 impl Parser {
@@ -107,6 +127,7 @@ impl Parser {
         Parser {
             chars: text.chars().collect(),
             pos: 0,
+            depth: 0,
         }
     }
     fn peek(&self) -> Option<char> {
@@ -150,7 +171,15 @@ impl Parser {
                 if self.peek() == Some(close) {
                     return Err(self.error("empty group"));
                 }
+                if self.depth == MAX_NESTING {
+                    return Err(NotationError {
+                        position: start,
+                        message: format!("groups nested deeper than {MAX_NESTING}"),
+                    });
+                }
+                self.depth += 1;
                 let inner = self.sequence()?;
+                self.depth -= 1;
                 self.skip_ws();
                 match self.peek() {
                     Some(c) if c == close => self.pos += 1,
@@ -335,6 +364,17 @@ mod tests {
         let e = parse_laminate("[0]]").unwrap_err();
         assert_eq!(e.position, 3);
         assert!(parse_laminate("[1_1000]_1000").is_err());
+        // Nesting and length are bounded (a recursive parser must not overflow the stack).
+        let deep = format!("{}0{}", "(".repeat(4000), ")".repeat(4000));
+        let e = parse_laminate(&deep).unwrap_err();
+        assert_eq!(e.position, MAX_TEXT_CHARS, "{e}");
+        let deep = format!("{}0{}", "(".repeat(1000), ")".repeat(1000));
+        let e = parse_laminate(&deep).unwrap_err();
+        assert_eq!(e.position, MAX_NESTING, "{e}");
+        assert!(e.message.contains("nested"), "{e}");
+        let ok = format!("{}0{}", "(".repeat(MAX_NESTING), ")".repeat(MAX_NESTING));
+        assert_eq!(parse_laminate(&ok).unwrap(), fixed(&[0.0]));
+        assert!(parse_angle(&"1".repeat(MAX_TEXT_CHARS + 1)).is_err());
         assert!(parse_angle("±45").is_err());
         assert_eq!(
             parse_angle(" -theta2 ").unwrap(),

@@ -94,7 +94,8 @@ pub fn stability_sensitivities(
         inverses: &inverses,
         tangents: &tangents,
     };
-    let mono = monodromy_with_sensitivities(&mut lin, &case.settings.floquet)?;
+    let settings = crate::analysis::floquet_settings(case, model, &index)?;
+    let mono = monodromy_with_sensitivities(&mut lin, &settings)?;
     let eig = floquet_eigen(&mono.phi)?;
     let coords: Vec<ModalCoordinate> = index
         .iter()

@@ -33,6 +33,61 @@ pub struct Config {
     pub max_body_bytes: usize,
     /// Largest accepted `POST /v1/sections/evaluate` body (default 64 KiB).
     pub max_section_body_bytes: usize,
+    /// Largest estimated CPU time of one job, seconds (default 3600; [`crate::job::cost`]).
+    pub max_job_cpu_seconds: f64,
+    /// Largest estimated result of one job, bytes (default 64 MiB).
+    pub max_result_bytes: f64,
+    /// Longest a client may take to send a request's headers (default 10 s).
+    pub header_read_timeout: Duration,
+    /// Longest a client may take to send a request body (default 30 s).
+    pub body_read_timeout: Duration,
+    /// Longest a request may take before it is answered 503 (default 30 s; event streams
+    /// count until their headers are sent).
+    pub request_timeout: Duration,
+    /// Open connections at most; more are closed at once (default 1024).
+    pub max_connections: usize,
+    /// Open event streams at most; more are answered 503 (default 256).
+    pub max_event_streams: usize,
+    /// How long shutdown waits for open requests and streams (default 10 s).
+    pub shutdown_grace: Duration,
+    /// How often a running job's cancel flag is read from the database, besides the
+    /// heartbeat (default 500 ms; a cancel in the same process lands at once).
+    pub cancel_poll: Duration,
+    /// Database timeouts.
+    pub db: DbSettings,
+}
+
+/// Timeouts of the database sessions: no request waits long on a busy or stuck store; it gets
+/// 503 with `Retry-After` instead.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DbSettings {
+    /// Longest wait for a pooled connection (default 5 s).
+    pub acquire_timeout: Duration,
+    /// SQLite: how long a writer waits for the write lock (default 5 s).
+    pub busy_timeout: Duration,
+    /// PostgreSQL `statement_timeout` (default 30 s).
+    pub statement_timeout: Duration,
+    /// PostgreSQL `lock_timeout`: the longest a statement waits for a row lock (default 3 s).
+    pub lock_timeout: Duration,
+    /// PostgreSQL `idle_in_transaction_session_timeout`: a session that holds a transaction
+    /// open this long without a statement (a stopped worker) is ended, and its locks released
+    /// (default 10 s).
+    pub idle_in_transaction_timeout: Duration,
+    /// Connections per pool (default 10).
+    pub max_connections: u32,
+}
+
+impl Default for DbSettings {
+    fn default() -> Self {
+        Self {
+            acquire_timeout: Duration::from_secs(5),
+            busy_timeout: Duration::from_secs(5),
+            statement_timeout: Duration::from_secs(30),
+            lock_timeout: Duration::from_secs(3),
+            idle_in_transaction_timeout: Duration::from_secs(10),
+            max_connections: 10,
+        }
+    }
 }
 
 impl Config {
@@ -51,6 +106,16 @@ impl Config {
             iteration_delay: Duration::ZERO,
             max_body_bytes: 8 << 20,
             max_section_body_bytes: 64 << 10,
+            max_job_cpu_seconds: 3600.0,
+            max_result_bytes: (64u64 << 20) as f64,
+            header_read_timeout: Duration::from_secs(10),
+            body_read_timeout: Duration::from_secs(30),
+            request_timeout: Duration::from_secs(30),
+            max_connections: 1024,
+            max_event_streams: 256,
+            shutdown_grace: Duration::from_secs(10),
+            cancel_poll: Duration::from_millis(500),
+            db: DbSettings::default(),
         }
     }
 
@@ -68,6 +133,18 @@ impl Config {
         }
         if self.poll_interval.is_zero() || self.sweep_interval.is_zero() {
             return Err("poll and sweep intervals must be positive".into());
+        }
+        if self.cancel_poll.is_zero() {
+            return Err("the cancel poll interval must be positive".into());
+        }
+        if !(self.max_job_cpu_seconds > 0.0 && self.max_result_bytes > 0.0) {
+            return Err("the job cost and result limits must be positive".into());
+        }
+        if self.max_connections == 0 || self.max_event_streams == 0 {
+            return Err("the connection and event-stream limits must be positive".into());
+        }
+        if self.db.max_connections == 0 {
+            return Err("the database pool needs at least one connection".into());
         }
         Ok(())
     }

@@ -15,7 +15,7 @@ pub mod jobs;
 pub use config::Config;
 
 use db::Store;
-use jobs::{JobRunner, PipelineRunner};
+use jobs::{JobRunner, PipelineRunner, RunningJobs};
 use std::future::Future;
 use std::sync::Arc;
 use tokio::net::TcpListener;
@@ -41,7 +41,7 @@ impl Application {
         runner: Arc<dyn JobRunner>,
     ) -> anyhow::Result<Self> {
         config.validate().map_err(anyhow::Error::msg)?;
-        let store = Store::connect(&config.database_url).await?;
+        let store = Store::connect_with(&config.database_url, &config.db).await?;
         store.migrate().await?;
         let (listener, port) = match &config.bind {
             Some(addr) => {
@@ -83,6 +83,7 @@ impl Application {
             std::process::id(),
             &uuid::Uuid::new_v4().simple().to_string()[..8]
         );
+        let running = RunningJobs::default();
         let ctx = jobs::worker::WorkerContext {
             store: self.store.clone(),
             runner: self.runner.clone(),
@@ -93,6 +94,8 @@ impl Application {
             iteration_delay: self.config.iteration_delay,
             wake: wake.clone(),
             process_id,
+            cancel_poll: self.config.cancel_poll,
+            running: running.clone(),
         };
         let mut tasks = Vec::new();
         for i in 0..self.config.workers {
@@ -116,29 +119,26 @@ impl Application {
                 config: self.config.clone(),
                 wake,
                 inline_slots: Arc::new(Semaphore::new(config::default_workers())),
+                event_streams: Arc::new(Semaphore::new(self.config.max_event_streams)),
+                running,
+                shutdown: stop_rx.clone(),
                 metrics: http::metrics_handle(),
             };
             let app = http::router(state);
-            let mut stop = stop_rx.clone();
-            tokio::spawn(async move {
-                axum::serve(listener, app)
-                    .with_graceful_shutdown(async move {
-                        while !*stop.borrow() {
-                            if stop.changed().await.is_err() {
-                                break;
-                            }
-                        }
-                    })
-                    .await
-            })
+            tokio::spawn(http::server::serve(
+                listener,
+                app,
+                self.config.clone(),
+                stop_rx.clone(),
+            ))
         });
 
         shutdown.await;
         tracing::info!("shutting down");
         let _ = stop_tx.send(true);
         if let Some(s) = server {
-            // SSE streams keep connections open: give them a moment, then stop regardless.
-            let _ = tokio::time::timeout(std::time::Duration::from_secs(2), s).await;
+            // Event streams end on the stop signal; the server waits at most its grace period.
+            let _ = s.await;
         }
         for t in tasks {
             let _ = t.await;

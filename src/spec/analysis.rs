@@ -56,6 +56,95 @@ pub struct AnalysisJob {
     pub sensitivities: bool,
 }
 
+/// The sizes that drive an analysis's cost ([`crate::job::cost`]).
+pub fn analysis_size(job: &AnalysisJob, case: &Case) -> crate::job::cost::AnalysisSize {
+    let s = &case.settings;
+    let design_variables = job
+        .blade
+        .spar
+        .as_ref()
+        .and_then(|s| s.get("design_variables"))
+        .and_then(Value::as_object)
+        .map_or(0, |m| m.len());
+    crate::job::cost::AnalysisSize {
+        n_elements: case.blade.n_elements(),
+        time_elements: s.fet.time_elements,
+        gauss_points: s.fet.gauss_points,
+        span_points_per_element: s.span_points_per_element,
+        trim_modes: s.trim_modes.len(),
+        stability_modes: s.stability_modes.len(),
+        floquet_steps: s.floquet.steps_per_period,
+        azimuth_samples: s.azimuth_samples,
+        sensitivity_variables: if job.sensitivities {
+            design_variables
+        } else {
+            0
+        },
+    }
+}
+
+/// Largest values of the numerical settings (far past convergence; they bound a job's cost).
+pub const MAX_MODES_COMPUTED: usize = 60;
+pub const MAX_SPAN_POINTS: usize = 32;
+pub const MAX_AZIMUTH_SAMPLES: usize = 4096;
+pub const MAX_FLOQUET_STEPS: usize = crate::stability::MAX_STEPS_PER_PERIOD;
+pub const MAX_NAMED_MODES: usize = 24;
+
+/// Range checks of the numerical settings that no stage checks itself.
+fn check_settings(s: &AnalysisSettings, blades: usize, e: &mut ValidationErrors) {
+    let within = |v: usize, lo: usize, hi: usize| (lo..=hi).contains(&v);
+    if !within(s.modes_computed, 1, MAX_MODES_COMPUTED) {
+        e.push(
+            "/settings/modes_computed",
+            format!("must be between 1 and {MAX_MODES_COMPUTED}"),
+        );
+    }
+    if !within(s.span_points_per_element, 1, MAX_SPAN_POINTS) {
+        e.push(
+            "/settings/span_points_per_element",
+            format!("must be between 1 and {MAX_SPAN_POINTS}"),
+        );
+    }
+    let nb = blades.max(1);
+    // The hub transformation needs whole revolutions of every blade and more than 2·N_b
+    // fixed-frame samples ([`crate::loads::hub::hub_harmonics`]).
+    if !within(s.azimuth_samples, 1, MAX_AZIMUTH_SAMPLES)
+        || s.azimuth_samples % nb != 0
+        || s.azimuth_samples <= 2 * nb
+    {
+        e.push(
+            "/settings/azimuth_samples",
+            format!(
+                "must be a multiple of the {nb} blades, above {} and at most {MAX_AZIMUTH_SAMPLES}",
+                2 * nb
+            ),
+        );
+    }
+    if !within(s.floquet.steps_per_period, 1, MAX_FLOQUET_STEPS) {
+        e.push(
+            "/settings/floquet/steps_per_period",
+            format!("must be between 1 and {MAX_FLOQUET_STEPS}"),
+        );
+    }
+    if !within(s.floquet.max_steps_per_period, 1, MAX_FLOQUET_STEPS) {
+        e.push(
+            "/settings/floquet/max_steps_per_period",
+            format!("must be between 1 and {MAX_FLOQUET_STEPS}"),
+        );
+    }
+    for (field, list) in [
+        ("trim_modes", &s.trim_modes),
+        ("stability_modes", &s.stability_modes),
+    ] {
+        if list.is_empty() || list.len() > MAX_NAMED_MODES {
+            e.push(
+                format!("/settings/{field}"),
+                format!("name 1 to {MAX_NAMED_MODES} modes"),
+            );
+        }
+    }
+}
+
 /// Parse and validate an analysis job and build its case (with the SI → nondimensional scales).
 pub fn case_from_job(spec: &Value) -> Result<(AnalysisJob, Case, Nondim), ValidationErrors> {
     let job: AnalysisJob = from_value(spec)?;
@@ -140,6 +229,9 @@ pub fn case_from_job(spec: &Value) -> Result<(AnalysisJob, Case, Nondim), Valida
     };
     let mut settings = job.settings.clone().unwrap_or_default();
     settings.fet.time_elements = nt;
+    let mut e = ValidationErrors::new();
+    check_settings(&settings, r.blades as usize, &mut e);
+    e.into_result()?;
     if let Err(crate::response::FetError::InvalidSettings { field, reason }) =
         settings.fet.validate()
     {
@@ -175,6 +267,7 @@ pub fn case_from_job(spec: &Value) -> Result<(AnalysisJob, Case, Nondim), Valida
         inflow: job.inflow,
         vehicle,
         settings,
+        cancel: crate::cancel::CancelFlag::never(),
     };
     Ok((job, case, nd))
 }

@@ -9,6 +9,7 @@
 pub mod analysis;
 pub mod blade;
 pub mod flight;
+pub mod limits;
 pub mod presets;
 pub mod rotor;
 pub mod sweep;

@@ -29,6 +29,7 @@ pub use sensitivity::{mode_sensitivities, multiplier_derivative, ModeSensitivity
 pub use transition::{
     monodromy, monodromy_with_sensitivities, FnSystem, FnSystemSensitivity, Monodromy,
     MonodromySensitivity, PeriodicSystem, PeriodicSystemSensitivity, TransitionSettings,
+    MAX_STEPS_PER_PERIOD,
 };
 
 use std::f64::consts::PI;

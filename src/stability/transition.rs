@@ -192,23 +192,34 @@ impl<F: FnMut(f64, &mut DMatrix<f64>, &mut [DMatrix<f64>])> PeriodicSystemSensit
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TransitionSettings {
-    /// RK4 steps per rotor revolution (default 360).
+    /// RK4 steps per rotor revolution (default 360); the rotor analysis raises it where the
+    /// highest retained mode needs more ([`crate::analysis::floquet_settings`]).
     pub steps_per_period: usize,
+    /// The most steps the analysis may raise it to (default and largest
+    /// [`MAX_STEPS_PER_PERIOD`]); a mode that needs more is refused with its name.
+    pub max_steps_per_period: usize,
 }
 
 impl Default for TransitionSettings {
     fn default() -> Self {
         Self {
             steps_per_period: 360,
+            max_steps_per_period: MAX_STEPS_PER_PERIOD,
         }
     }
 }
 
 impl TransitionSettings {
     pub fn with_steps(steps_per_period: usize) -> Self {
-        Self { steps_per_period }
+        Self {
+            steps_per_period,
+            ..Self::default()
+        }
     }
 }
+
+/// Most RK4 steps per period the analysis takes (a mode at ≈ 1600/rev at h·ω = 0.5).
+pub const MAX_STEPS_PER_PERIOD: usize = 20_000;
 
 /// Φ(2π) and the integration it came from.
 #[derive(Debug, Clone, PartialEq)]

@@ -340,6 +340,11 @@ pub struct WorkerProcess {
 
 impl WorkerProcess {
     pub fn spawn(db_url: &str, iteration_delay_ms: u64) -> WorkerProcess {
+        Self::spawn_with(db_url, iteration_delay_ms, &[])
+    }
+
+    /// [`Self::spawn`] with further command-line arguments.
+    pub fn spawn_with(db_url: &str, iteration_delay_ms: u64, extra: &[&str]) -> WorkerProcess {
         let child = std::process::Command::new(env!("CARGO_BIN_EXE_rotoropt"))
             .args([
                 "worker",
@@ -360,6 +365,7 @@ impl WorkerProcess {
                 "--iteration-delay-ms",
                 &iteration_delay_ms.to_string(),
             ])
+            .args(extra)
             .env("ROTOROPT_LOG", "warn")
             .stdin(std::process::Stdio::null())
             .stdout(std::process::Stdio::null())
@@ -381,4 +387,117 @@ impl Drop for WorkerProcess {
         let _ = self.child.kill();
         let _ = self.child.wait();
     }
+}
+
+/// A `rotoropt serve` child process on a random port (`--bind 127.0.0.1:0`), killed when
+/// dropped. Its stderr is read on a thread (the port comes from the "listening" line) and kept
+/// for assertions.
+pub struct ServeProcess {
+    pub child: std::process::Child,
+    pub address: String,
+    pub client: reqwest::Client,
+    pub log: std::sync::Arc<std::sync::Mutex<String>>,
+}
+
+impl ServeProcess {
+    pub fn spawn(db_url: &str, extra: &[&str]) -> ServeProcess {
+        use std::io::BufRead;
+        let mut args = vec![
+            "serve",
+            "--bind",
+            "127.0.0.1:0",
+            "--database-url",
+            db_url,
+            "--lease-ms",
+            "1500",
+            "--heartbeat-ms",
+            "200",
+            "--sweep-ms",
+            "200",
+            "--poll-ms",
+            "50",
+            "--retry-backoff-ms",
+            "50",
+        ];
+        args.extend_from_slice(extra);
+        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_rotoropt"))
+            .args(&args)
+            .env("ROTOROPT_LOG", "info")
+            .env("NO_COLOR", "1")
+            .stdin(std::process::Stdio::null())
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .expect("spawn rotoropt serve");
+        let stderr = child.stderr.take().expect("stderr");
+        let log = std::sync::Arc::new(std::sync::Mutex::new(String::new()));
+        let (tx, rx) = std::sync::mpsc::channel::<u16>();
+        let sink = log.clone();
+        std::thread::spawn(move || {
+            for line in std::io::BufReader::new(stderr)
+                .lines()
+                .map_while(Result::ok)
+            {
+                if line.contains("listening") {
+                    if let Some(p) = line
+                        .split("port=")
+                        .nth(1)
+                        .and_then(|t| t.split(|c: char| !c.is_ascii_digit()).next())
+                        .and_then(|d| d.parse().ok())
+                    {
+                        let _ = tx.send(p);
+                    }
+                }
+                if let Ok(mut l) = sink.lock() {
+                    l.push_str(&line);
+                    l.push('\n');
+                }
+            }
+        });
+        let port = rx
+            .recv_timeout(Duration::from_secs(60))
+            .unwrap_or_else(|_| panic!("rotoropt serve did not start: {}", log.lock().unwrap()));
+        ServeProcess {
+            child,
+            address: format!("http://127.0.0.1:{port}"),
+            client: reqwest::Client::new(),
+            log,
+        }
+    }
+
+    pub fn url(&self, path: &str) -> String {
+        format!("{}{}", self.address, path)
+    }
+
+    /// Is the process still running?
+    pub fn alive(&mut self) -> bool {
+        matches!(self.child.try_wait(), Ok(None))
+    }
+
+    /// SIGTERM, then wait up to `within` for the process to exit; its exit status.
+    pub fn terminate(&mut self, within: Duration) -> Option<std::process::ExitStatus> {
+        signal(&self.child, "TERM");
+        let start = Instant::now();
+        while start.elapsed() < within {
+            if let Ok(Some(s)) = self.child.try_wait() {
+                return Some(s);
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        None
+    }
+}
+
+impl Drop for ServeProcess {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// Send a signal (`TERM`, `STOP`, `CONT`) to a child process with kill(1).
+pub fn signal(child: &std::process::Child, name: &str) {
+    let _ = std::process::Command::new("kill")
+        .args([format!("-{name}"), child.id().to_string()])
+        .status();
 }

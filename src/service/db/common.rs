@@ -80,11 +80,41 @@ macro_rules! store_methods {
             row.map(|r| job_from_row(&r)).transpose()
         }
 
+        pub async fn job_state(&self, id: &str) -> Result<Option<JobState>, DbError> {
+            let row = sqlx::query("SELECT state FROM jobs WHERE id = $1")
+                .bind(id)
+                .fetch_optional(&self.pool)
+                .await?;
+            match row {
+                None => Ok(None),
+                Some(r) => {
+                    let s: String = r.try_get("state")?;
+                    Ok(JobState::parse(&s))
+                }
+            }
+        }
+
+        pub async fn cancel_requested(&self, id: &str, token: &str) -> Result<Option<bool>, DbError> {
+            let row = sqlx::query(
+                "SELECT cancel_requested FROM jobs WHERE id = $1 AND lease_token = $2 \
+                 AND state = 'running'",
+            )
+            .bind(id)
+            .bind(token)
+            .fetch_optional(&self.pool)
+            .await?;
+            match row {
+                None => Ok(None),
+                Some(r) => Ok(Some(r.try_get::<bool, _>("cancel_requested")?)),
+            }
+        }
+
         pub async fn list_jobs(&self, f: &JobFilter) -> Result<Vec<JobRow>, DbError> {
             // NULL parameters switch a filter off, so one statement serves every combination.
+            // A listing never reads the spec and result columns (a result can be megabytes).
             let rows = sqlx::query(concat!(
                 "SELECT ",
-                job_columns!(),
+                job_summary_columns!(),
                 " FROM jobs WHERE ($1 IS NULL OR state = $1) AND ($2 IS NULL OR kind = $2) \
                  AND ($3 IS NULL OR id < $3) ORDER BY id DESC LIMIT $4"
             ))
@@ -493,6 +523,15 @@ macro_rules! job_columns {
     };
 }
 
+/// [`job_columns!`] without the documents: `spec` reads as JSON `null` and `result` as absent.
+macro_rules! job_summary_columns {
+    () => {
+        "id, kind, state, CAST('null' AS TEXT) AS spec, idempotency_key, progress, \
+         progress_message, CAST(NULL AS TEXT) AS result, error, attempts, max_attempts, \
+         cancel_requested, worker_id, created_at, started_at, finished_at, updated_at"
+    };
+}
+
 /// Generates `job_from_row`, `insert_event` and `is_unique_violation` for one back end.
 macro_rules! row_helpers {
     ($db:ty, $row:ty) => {
@@ -554,6 +593,7 @@ macro_rules! row_helpers {
 }
 
 pub(crate) use job_columns;
+pub(crate) use job_summary_columns;
 pub(crate) use row_helpers;
 pub(crate) use store_methods;
 

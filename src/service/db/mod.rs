@@ -20,6 +20,7 @@ pub mod sqlite;
 
 use serde_json::Value;
 
+pub use crate::service::config::DbSettings;
 pub use postgres::PgStore;
 pub use sqlite::SqliteStore;
 
@@ -34,6 +35,34 @@ pub enum DbError {
     UnsupportedUrl(String),
     #[error("stored JSON is corrupt: {0}")]
     Corrupt(#[from] serde_json::Error),
+}
+
+impl DbError {
+    /// The store is busy or a lock is held elsewhere (pool exhausted, SQLite's write lock taken,
+    /// a PostgreSQL lock or statement timeout): the request may succeed if retried, so the API
+    /// answers 503 with `Retry-After`, never 500.
+    pub fn is_busy(&self) -> bool {
+        let DbError::Sqlx(e) = self else {
+            return false;
+        };
+        match e {
+            sqlx::Error::PoolTimedOut | sqlx::Error::PoolClosed => true,
+            sqlx::Error::Io(_) => true,
+            sqlx::Error::Database(d) => {
+                let code = d.code();
+                let code = code.as_deref().unwrap_or_default();
+                // PostgreSQL: lock_not_available, query_canceled (statement/lock timeout),
+                // idle_in_transaction_session_timeout, serialization/deadlock, too many
+                // connections, admin shutdown. SQLite: SQLITE_BUSY (5) and SQLITE_LOCKED (6),
+                // with their extended codes (the low byte).
+                matches!(
+                    code,
+                    "55P03" | "57014" | "25P03" | "40001" | "40P01" | "53300" | "57P01"
+                ) || code.parse::<i64>().is_ok_and(|c| matches!(c & 0xff, 5 | 6))
+            }
+            _ => false,
+        }
+    }
 }
 
 /// The job states (DESIGN.md §3.6).
@@ -191,12 +220,18 @@ pub fn now_ms() -> i64 {
 }
 
 impl Store {
-    /// Connect to `url` (`sqlite:PATH`/`sqlite://PATH`, created if missing, or `postgres://…`).
+    /// Connect to `url` (`sqlite:PATH`/`sqlite://PATH`, created if missing, or `postgres://…`)
+    /// with the default timeouts.
     pub async fn connect(url: &str) -> Result<Store, DbError> {
+        Self::connect_with(url, &DbSettings::default()).await
+    }
+
+    /// Connect to `url` with the given session timeouts.
+    pub async fn connect_with(url: &str, settings: &DbSettings) -> Result<Store, DbError> {
         if url.starts_with("sqlite:") {
-            Ok(Store::Sqlite(SqliteStore::connect(url).await?))
+            Ok(Store::Sqlite(SqliteStore::connect(url, settings).await?))
         } else if url.starts_with("postgres://") || url.starts_with("postgresql://") {
-            Ok(Store::Postgres(PgStore::connect(url).await?))
+            Ok(Store::Postgres(PgStore::connect(url, settings).await?))
         } else {
             Err(DbError::UnsupportedUrl(url.to_string()))
         }
@@ -230,6 +265,16 @@ impl Store {
 
     pub async fn get_job(&self, id: &str) -> Result<Option<JobRow>, DbError> {
         dispatch!(self, s => s.get_job(id).await)
+    }
+
+    /// The state of one job (a light read: no documents).
+    pub async fn job_state(&self, id: &str) -> Result<Option<JobState>, DbError> {
+        dispatch!(self, s => s.job_state(id).await)
+    }
+
+    /// A read-only look at a running job's cancel flag. `None` = the lease is no longer ours.
+    pub async fn cancel_requested(&self, id: &str, token: &str) -> Result<Option<bool>, DbError> {
+        dispatch!(self, s => s.cancel_requested(id, token).await)
     }
 
     pub async fn list_jobs(&self, filter: &JobFilter) -> Result<Vec<JobRow>, DbError> {

@@ -3,14 +3,15 @@
 //! same `UPDATE … RETURNING`, so concurrent claimers skip each other's rows instead of blocking
 //! or double-claiming.
 
-use super::common::{job_columns, row_helpers, store_methods};
+use super::common::{job_columns, job_summary_columns, row_helpers, store_methods};
 use super::{
-    now_ms, state_event, CancelOutcome, Claimed, DbError, EventRow, Inserted, IterationRow,
-    JobFilter, JobRow, JobState, NewJob,
+    now_ms, state_event, CancelOutcome, Claimed, DbError, DbSettings, EventRow, Inserted,
+    IterationRow, JobFilter, JobRow, JobState, NewJob,
 };
 use serde_json::Value;
-use sqlx::postgres::{PgPoolOptions, PgRow};
+use sqlx::postgres::{PgConnectOptions, PgPoolOptions, PgRow};
 use sqlx::{PgPool, Postgres, Row, Transaction};
+use std::str::FromStr;
 use std::time::Duration;
 
 #[derive(Debug, Clone)]
@@ -26,11 +27,27 @@ const CLAIM: &str = "UPDATE jobs SET state = 'running', lease_token = $1, lease_
      RETURNING id, kind, spec, attempts";
 
 impl PgStore {
-    pub async fn connect(url: &str) -> Result<Self, DbError> {
+    /// Every session gets the timeouts of `settings`: a statement waits at most `lock_timeout`
+    /// for a row lock and runs at most `statement_timeout`, and a session left idle inside a
+    /// transaction (a worker process stopped mid-write) is ended by the server after
+    /// `idle_in_transaction_timeout`, which releases its locks so that the sweeper and cancels
+    /// can proceed.
+    pub async fn connect(url: &str, settings: &DbSettings) -> Result<Self, DbError> {
+        let ms = |d: Duration| d.as_millis().to_string();
+        let opts = PgConnectOptions::from_str(url)?
+            .application_name("rotoropt")
+            .options([
+                ("statement_timeout", ms(settings.statement_timeout)),
+                ("lock_timeout", ms(settings.lock_timeout)),
+                (
+                    "idle_in_transaction_session_timeout",
+                    ms(settings.idle_in_transaction_timeout),
+                ),
+            ]);
         let pool = PgPoolOptions::new()
-            .max_connections(10)
-            .acquire_timeout(Duration::from_secs(10))
-            .connect(url)
+            .max_connections(settings.max_connections)
+            .acquire_timeout(settings.acquire_timeout)
+            .connect_with(opts)
             .await?;
         Ok(Self { pool })
     }

@@ -6,10 +6,10 @@
 //! without waiting. The claim is one `UPDATE … RETURNING` inside such a transaction, so two
 //! workers (threads or processes sharing the file) can never claim the same job.
 
-use super::common::{job_columns, row_helpers, store_methods};
+use super::common::{job_columns, job_summary_columns, row_helpers, store_methods};
 use super::{
-    now_ms, state_event, CancelOutcome, Claimed, DbError, EventRow, Inserted, IterationRow,
-    JobFilter, JobRow, JobState, NewJob,
+    now_ms, state_event, CancelOutcome, Claimed, DbError, DbSettings, EventRow, Inserted,
+    IterationRow, JobFilter, JobRow, JobState, NewJob,
 };
 use serde_json::Value;
 use sqlx::sqlite::{
@@ -17,7 +17,6 @@ use sqlx::sqlite::{
 };
 use sqlx::{Row, Sqlite, SqlitePool, Transaction};
 use std::str::FromStr;
-use std::time::Duration;
 
 #[derive(Debug, Clone)]
 pub struct SqliteStore {
@@ -32,16 +31,19 @@ const CLAIM: &str = "UPDATE jobs SET state = 'running', lease_token = $1, lease_
      RETURNING id, kind, spec, attempts";
 
 impl SqliteStore {
-    pub async fn connect(url: &str) -> Result<Self, DbError> {
+    /// A writer waits at most `busy_timeout` for the write lock (held by another process,
+    /// possibly a stopped one: SQLite cannot take a lock back), then fails as busy, which the
+    /// API answers with 503 and `Retry-After`.
+    pub async fn connect(url: &str, settings: &DbSettings) -> Result<Self, DbError> {
         let opts = SqliteConnectOptions::from_str(url)?
             .create_if_missing(true)
             .journal_mode(SqliteJournalMode::Wal)
             .synchronous(SqliteSynchronous::Normal)
-            .busy_timeout(Duration::from_secs(10))
+            .busy_timeout(settings.busy_timeout)
             .foreign_keys(true);
         let pool = SqlitePoolOptions::new()
-            .max_connections(8)
-            .acquire_timeout(Duration::from_secs(10))
+            .max_connections(settings.max_connections.min(8))
+            .acquire_timeout(settings.acquire_timeout)
             .connect_with(opts)
             .await?;
         Ok(Self { pool })

@@ -44,15 +44,41 @@ pub enum ApiError {
     },
     #[error("database unavailable")]
     Unavailable,
+    /// The store is busy (a lock held elsewhere, the pool exhausted) or too many requests of
+    /// this kind are in flight: retry after `Retry-After` seconds (503).
+    #[error("{0}; retry later")]
+    Busy(String),
+    /// The request took longer than the request timeout (503, `Retry-After`).
+    #[error("the request took longer than {0} s")]
+    Timeout(u64),
+    /// The client took too long to send the body (408).
+    #[error("the request body was not received within {0} s")]
+    BodyTimeout(u64),
+    /// No representation the client accepts (406).
+    #[error("cannot answer with any of `{0}`; this route offers {1}")]
+    NotAcceptable(String, String),
+    /// The request target is longer than the limit (414).
+    #[error("request target longer than {0} bytes")]
+    UriTooLong(usize),
     #[error("internal error: {0}")]
     Internal(String),
 }
 
 impl From<crate::service::db::DbError> for ApiError {
+    /// A busy store (lock or statement timeout, pool exhausted, SQLite's write lock held by
+    /// another process) is a 503 with `Retry-After`; anything else is an internal error.
     fn from(e: crate::service::db::DbError) -> Self {
-        ApiError::Internal(e.to_string())
+        if e.is_busy() {
+            tracing::warn!(error = %e, "database busy");
+            ApiError::Busy("the database is busy".into())
+        } else {
+            ApiError::Internal(e.to_string())
+        }
     }
 }
+
+/// Seconds a client is asked to wait before retrying a 503.
+pub const RETRY_AFTER_S: u64 = 2;
 
 impl ApiError {
     pub fn status(&self) -> StatusCode {
@@ -66,7 +92,12 @@ impl ApiError {
             ApiError::PayloadTooLarge(_) => StatusCode::PAYLOAD_TOO_LARGE,
             ApiError::UnsupportedMediaType(_) => StatusCode::UNSUPPORTED_MEDIA_TYPE,
             ApiError::MethodNotAllowed => StatusCode::METHOD_NOT_ALLOWED,
-            ApiError::Unavailable => StatusCode::SERVICE_UNAVAILABLE,
+            ApiError::Unavailable | ApiError::Busy(_) | ApiError::Timeout(_) => {
+                StatusCode::SERVICE_UNAVAILABLE
+            }
+            ApiError::BodyTimeout(_) => StatusCode::REQUEST_TIMEOUT,
+            ApiError::NotAcceptable(..) => StatusCode::NOT_ACCEPTABLE,
+            ApiError::UriTooLong(_) => StatusCode::URI_TOO_LONG,
             ApiError::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
         }
     }
@@ -85,6 +116,11 @@ impl ApiError {
             ApiError::MethodNotAllowed => "method-not-allowed",
             ApiError::Job { code, .. } => code,
             ApiError::Unavailable => "database-unavailable",
+            ApiError::Busy(_) => "service-busy",
+            ApiError::Timeout(_) => "request-timeout",
+            ApiError::BodyTimeout(_) => "body-timeout",
+            ApiError::NotAcceptable(..) => "not-acceptable",
+            ApiError::UriTooLong(_) => "uri-too-long",
             ApiError::Internal(_) => "internal-error",
         }
     }
@@ -102,6 +138,11 @@ impl ApiError {
             ApiError::MethodNotAllowed => "Method not allowed",
             ApiError::Job { .. } => "The computation failed",
             ApiError::Unavailable => "Service unavailable",
+            ApiError::Busy(_) => "Service busy",
+            ApiError::Timeout(_) => "Request timed out",
+            ApiError::BodyTimeout(_) => "Request body timed out",
+            ApiError::NotAcceptable(..) => "Not acceptable",
+            ApiError::UriTooLong(_) => "URI too long",
             ApiError::Internal(_) => "Internal server error",
         }
     }
@@ -143,12 +184,19 @@ impl IntoResponse for ApiError {
             tracing::error!(error = %msg, "internal error");
         }
         let status = self.status();
-        (
+        let mut resp = (
             status,
             [(header::CONTENT_TYPE, "application/problem+json")],
             self.problem().to_string(),
         )
-            .into_response()
+            .into_response();
+        if status == StatusCode::SERVICE_UNAVAILABLE {
+            resp.headers_mut().insert(
+                header::RETRY_AFTER,
+                header::HeaderValue::from(RETRY_AFTER_S),
+            );
+        }
+        resp
     }
 }
 
@@ -161,11 +209,48 @@ pub fn parse_json(body: &[u8]) -> Result<Value, ApiError> {
     })
 }
 
-/// Map a body-reading rejection (size limit) to a problem.
-pub fn body_rejection(rej: axum::extract::rejection::BytesRejection, limit: usize) -> ApiError {
+/// Map a body-reading rejection (size limit, read timeout) to a problem.
+pub fn body_rejection(
+    rej: axum::extract::rejection::BytesRejection,
+    limit: usize,
+    timeout: std::time::Duration,
+) -> ApiError {
     if rej.status() == StatusCode::PAYLOAD_TOO_LARGE {
-        ApiError::PayloadTooLarge(limit)
+        return ApiError::PayloadTooLarge(limit);
+    }
+    // The body-timeout layer's error is somewhere in the rejection's source chain.
+    let mut source: Option<&(dyn std::error::Error + 'static)> = Some(&rej);
+    while let Some(e) = source {
+        if e.is::<tower_http::timeout::TimeoutError>() {
+            return ApiError::BodyTimeout(timeout.as_secs().max(1));
+        }
+        source = e.source();
+    }
+    ApiError::BadRequest(rej.body_text())
+}
+
+/// The request's body must be JSON: `application/json` or an `application/*+json` type, with
+/// any parameters. A missing Content-Type is refused too (415).
+pub fn require_json(headers: &axum::http::HeaderMap) -> Result<(), ApiError> {
+    let Some(ct) = headers.get(header::CONTENT_TYPE) else {
+        return Err(ApiError::UnsupportedMediaType(
+            "none (send Content-Type: application/json)".into(),
+        ));
+    };
+    let text = ct.to_str().unwrap_or_default();
+    let essence = text
+        .split(';')
+        .next()
+        .unwrap_or_default()
+        .trim()
+        .to_ascii_lowercase();
+    let json = essence == "application/json"
+        || (essence.starts_with("application/") && essence.ends_with("+json"));
+    if json {
+        Ok(())
     } else {
-        ApiError::BadRequest(rej.body_text())
+        Err(ApiError::UnsupportedMediaType(
+            text.chars().take(100).collect(),
+        ))
     }
 }

@@ -1,10 +1,12 @@
 //! `/v1/jobs`: submit (idempotent), list, get, iterations (JSON/CSV), events (SSE), cancel.
 
-use super::error::{body_rejection, parse_json, ApiError};
+use super::error::{body_rejection, parse_json, require_json, ApiError};
 use super::AppState;
+use crate::job::{JobCost, Validated};
 use crate::service::db::{
     CancelOutcome, Inserted, IterationRow, JobFilter, JobRow, JobState, NewJob,
 };
+use crate::spec::ValidationErrors;
 use axum::body::Bytes;
 use axum::extract::rejection::{BytesRejection, QueryRejection};
 use axum::extract::{DefaultBodyLimit, Path, Query, State};
@@ -73,13 +75,9 @@ async fn submit(
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, ApiError> {
-    let body = body.map_err(|r| body_rejection(r, st.config.max_body_bytes))?;
-    if let Some(ct) = headers.get(header::CONTENT_TYPE) {
-        let ct = ct.to_str().unwrap_or_default();
-        if !ct.to_ascii_lowercase().contains("json") {
-            return Err(ApiError::UnsupportedMediaType(ct.to_string()));
-        }
-    }
+    require_json(&headers)?;
+    let body =
+        body.map_err(|r| body_rejection(r, st.config.max_body_bytes, st.config.body_read_timeout))?;
     let key = match headers.get("idempotency-key") {
         None => None,
         Some(k) => {
@@ -95,11 +93,11 @@ async fn submit(
         }
     };
     let spec = parse_json(&body)?;
-    st.runner.validate(&spec).map_err(ApiError::Validation)?;
-    let kind = crate::job::kind_of(&spec).map_err(ApiError::Validation)?;
+    let (spec, validated) = validate_blocking(&st, spec).await?;
+    check_cost(&st, &spec, &validated)?;
     let new = NewJob {
         id: uuid::Uuid::now_v7().to_string(),
-        kind,
+        kind: validated.kind,
         spec,
         idempotency_key: key.clone(),
         max_attempts: st.config.max_attempts,
@@ -121,6 +119,91 @@ async fn submit(
         Json(job_view(&job, false)),
     )
         .into_response())
+}
+
+/// Validate a job document on the blocking pool, at most one validation per core at a time:
+/// validation is bounded but CPU work (parsing, the section constants), and the async runtime
+/// must stay free for every other request.
+pub(super) async fn validate_blocking(
+    st: &AppState,
+    spec: Value,
+) -> Result<(Value, Validated), ApiError> {
+    let _slot = st
+        .inline_slots
+        .clone()
+        .acquire_owned()
+        .await
+        .map_err(|e| ApiError::Internal(e.to_string()))?;
+    let runner = st.runner.clone();
+    let (spec, outcome) = tokio::task::spawn_blocking(move || {
+        let outcome =
+            std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| runner.validate(&spec)));
+        (spec, outcome)
+    })
+    .await
+    .map_err(|e| ApiError::Internal(format!("validation task: {e}")))?;
+    match outcome {
+        Ok(Ok(v)) => Ok((spec, v)),
+        Ok(Err(errors)) => Err(ApiError::Validation(errors)),
+        Err(_) => Err(ApiError::Internal("validation panicked".into())),
+    }
+}
+
+/// The fields that drive a job's cost, named in a refusal (those present in the document).
+const COST_FIELDS: &[&str] = &[
+    "/sweep/values",
+    "/optimizer/max_cycles",
+    "/discretization/space_elements",
+    "/discretization/time_elements",
+    "/output/fan_omega_ratios",
+    "/output/shape_stations",
+    "/output/modes",
+    "/settings/floquet/steps_per_period",
+    "/settings/azimuth_samples",
+];
+
+/// Refuse (422) a job whose estimated CPU time or result size exceeds the configured limits,
+/// naming the fields that drive the estimate.
+fn check_cost(st: &AppState, spec: &Value, v: &Validated) -> Result<(), ApiError> {
+    let JobCost {
+        cpu_seconds,
+        result_bytes,
+        ..
+    } = v.cost;
+    let limits = &st.config;
+    let mut problems = Vec::new();
+    if cpu_seconds > limits.max_job_cpu_seconds {
+        problems.push(format!(
+            "estimated {cpu_seconds:.0} CPU seconds exceed the limit of {:.0} (--max-job-cpu-seconds)",
+            limits.max_job_cpu_seconds
+        ));
+    }
+    if result_bytes > limits.max_result_bytes {
+        problems.push(format!(
+            "the estimated result of {:.1} MB exceeds the limit of {:.1} MB (--max-result-bytes)",
+            result_bytes / 1e6,
+            limits.max_result_bytes / 1e6
+        ));
+    }
+    if problems.is_empty() {
+        return Ok(());
+    }
+    let resolved = crate::spec::presets::resolve(spec).unwrap_or_else(|_| spec.clone());
+    let mut paths: Vec<&str> = COST_FIELDS
+        .iter()
+        .copied()
+        .filter(|p| resolved.pointer(p).is_some())
+        .collect();
+    if paths.is_empty() {
+        paths.push("");
+    }
+    let mut errors = ValidationErrors::new();
+    for p in paths {
+        for m in &problems {
+            errors.push(p, m.clone());
+        }
+    }
+    Err(ApiError::Validation(errors))
 }
 
 #[derive(Debug, Deserialize)]
@@ -311,7 +394,9 @@ fn iterations_csv(rows: &[IterationRow]) -> String {
 
 /// SSE: every stored event of the job after `Last-Event-ID` (replay), then live ones (polled
 /// from the event log, so events written by workers in other processes arrive too), until the
-/// job's terminal state event.
+/// job's terminal state event. A stream whose job is already terminal and has nothing after
+/// `Last-Event-ID` ends at once (what a browser's EventSource asks on reconnect); every stream
+/// ends at shutdown. The poll backs off from 100 ms to 1 s while nothing happens.
 async fn events(
     State(st): State<AppState>,
     Path(id): Path<String>,
@@ -325,11 +410,24 @@ async fn events(
             .and_then(|s| s.trim().parse().ok())
             .ok_or_else(|| ApiError::BadRequest("Last-Event-ID must be an integer".into()))?,
     };
-    fetch(&st, &id).await?;
+    if st.store.job_state(&id).await?.is_none() {
+        return Err(ApiError::NotFound(format!("job {id}")));
+    }
+    let permit = st
+        .event_streams
+        .clone()
+        .try_acquire_owned()
+        .map_err(|_| ApiError::Busy("too many open event streams".into()))?;
     let store = st.store.clone();
+    let mut shutdown = st.shutdown.clone();
     let stream = async_stream::stream! {
+        let _permit = permit;
         let mut last = after;
+        let mut idle = Duration::from_millis(100);
         loop {
+            if *shutdown.borrow() {
+                break;
+            }
             let batch = match store.events_after(&id, last, 500).await {
                 Ok(b) => b,
                 Err(e) => {
@@ -357,7 +455,26 @@ async fn events(
                 break;
             }
             if empty {
-                tokio::time::sleep(Duration::from_millis(100)).await;
+                // Nothing after `last`: if the job is terminal, its state event (written in the
+                // same transaction as the state) is at or before `last`, and nothing will follow.
+                match store.job_state(&id).await {
+                    Ok(Some(s)) if s.is_terminal() => {
+                        // One more read closes the window between the two queries.
+                        match store.events_after(&id, last, 1).await {
+                            Ok(b) if b.is_empty() => break,
+                            _ => continue,
+                        }
+                    }
+                    Ok(None) => break,
+                    _ => {}
+                }
+                tokio::select! {
+                    _ = tokio::time::sleep(idle) => {}
+                    _ = shutdown.changed() => break,
+                }
+                idle = (idle * 2).min(Duration::from_secs(1));
+            } else {
+                idle = Duration::from_millis(100);
             }
         }
     };
@@ -367,7 +484,14 @@ async fn events(
 }
 
 async fn cancel(State(st): State<AppState>, Path(id): Path<String>) -> Result<Response, ApiError> {
-    match st.store.request_cancel(&id).await? {
+    let outcome = st.store.request_cancel(&id).await?;
+    if let CancelOutcome::Accepted(j) = &outcome {
+        if j.state == JobState::Running {
+            // A job this process runs stops at its next check, without waiting for the poll.
+            st.running.cancel(&j.id);
+        }
+    }
+    match outcome {
         CancelOutcome::NotFound => Err(ApiError::NotFound(format!("job {id}"))),
         CancelOutcome::Finished(j) => Err(ApiError::AlreadyFinished(
             j.id.clone(),

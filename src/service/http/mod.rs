@@ -1,25 +1,32 @@
 //! The HTTP API v1 (DESIGN.md §3.5; `api/openapi.yaml`). This file is the map of the API:
 //! each resource module owns its `router()`, handlers are thin (parse → call → map), and every
 //! error is an [`ApiError`] answered as `application/problem+json`.
+//!
+//! Every request passes the same guards (outermost first): metrics with a closed label set, the
+//! request timeout (503), the request-target length (414), content negotiation (406), and the
+//! body read timeout (408). The connection-level limits (header read timeout, connection count,
+//! shutdown deadline) are in [`server`]. docs/service.md lists every limit with its flag.
 
 pub mod error;
 mod jobs;
+mod negotiate;
 mod ops;
 mod presets;
 mod sections;
+pub mod server;
 
 pub use error::ApiError;
 
 use crate::service::config::Config;
 use crate::service::db::Store;
-use crate::service::jobs::JobRunner;
-use axum::extract::{MatchedPath, Request};
+use crate::service::jobs::{JobRunner, RunningJobs};
+use axum::extract::{MatchedPath, Request, State};
 use axum::middleware::{self, Next};
-use axum::response::Response;
+use axum::response::{IntoResponse, Response};
 use axum::Router;
 use metrics_exporter_prometheus::{PrometheusBuilder, PrometheusHandle};
 use std::sync::{Arc, OnceLock};
-use tokio::sync::{Notify, Semaphore};
+use tokio::sync::{watch, Notify, Semaphore};
 
 /// Shared state of every handler.
 #[derive(Clone)]
@@ -29,10 +36,20 @@ pub struct AppState {
     pub config: Arc<Config>,
     /// Wakes this process's idle workers when a job is queued.
     pub wake: Arc<Notify>,
-    /// Bounds concurrent synchronous section evaluations (one per core).
+    /// Bounds concurrent blocking work of handlers (validation, synchronous section
+    /// evaluations): one per core.
     pub inline_slots: Arc<Semaphore>,
+    /// Bounds open event streams.
+    pub event_streams: Arc<Semaphore>,
+    /// The jobs this process is running, to raise their cancel flag at once.
+    pub running: RunningJobs,
+    /// Turns true at shutdown: event streams end.
+    pub shutdown: watch::Receiver<bool>,
     pub metrics: PrometheusHandle,
 }
+
+/// Longest request target accepted (path and query), bytes.
+pub const MAX_URI_BYTES: usize = 8 << 10;
 
 /// Every (method, path) the router serves; `tests/api.rs` checks it equals the OpenAPI
 /// document's operations, and that each is routed.
@@ -54,14 +71,50 @@ pub const ROUTES: &[(&str, &str)] = &[
 
 /// The whole API.
 pub fn router(state: AppState) -> Router {
+    let body_timeout = state.config.body_read_timeout;
     Router::new()
         .merge(jobs::router(state.clone()))
         .merge(presets::router(state.clone()))
         .merge(sections::router(state.clone()))
-        .merge(ops::router(state))
+        .merge(ops::router(state.clone()))
         .fallback(|| async { ApiError::NotFound("route".into()) })
         .method_not_allowed_fallback(|| async { ApiError::MethodNotAllowed })
+        .layer(tower_http::timeout::RequestBodyTimeoutLayer::new(
+            body_timeout,
+        ))
+        .layer(middleware::from_fn(negotiate::accept))
+        .layer(middleware::from_fn_with_state(state, guard))
         .layer(middleware::from_fn(track))
+}
+
+/// The request-target limit and the request timeout. The timeout covers the handler until its
+/// response head: an event stream counts until its headers are sent, then streams on.
+async fn guard(State(st): State<AppState>, req: Request, next: Next) -> Response {
+    let target = req.uri().path_and_query().map_or(0, |p| p.as_str().len());
+    if target > MAX_URI_BYTES {
+        return ApiError::UriTooLong(MAX_URI_BYTES).into_response();
+    }
+    let limit = st.config.request_timeout;
+    match tokio::time::timeout(limit, next.run(req)).await {
+        Ok(resp) => resp,
+        Err(_) => ApiError::Timeout(limit.as_secs().max(1)).into_response(),
+    }
+}
+
+/// The `method` label of the request metrics: a closed set, so that made-up methods cannot
+/// grow `/metrics` without bound.
+fn method_label(m: &axum::http::Method) -> &'static str {
+    use axum::http::Method;
+    match *m {
+        Method::GET => "GET",
+        Method::POST => "POST",
+        Method::PUT => "PUT",
+        Method::DELETE => "DELETE",
+        Method::PATCH => "PATCH",
+        Method::HEAD => "HEAD",
+        Method::OPTIONS => "OPTIONS",
+        _ => "other",
+    }
 }
 
 /// The process-wide Prometheus recorder (installed once; later apps in the same process, as
@@ -82,16 +135,17 @@ pub fn metrics_handle() -> PrometheusHandle {
 
 /// Count requests and time them per matched route.
 async fn track(req: Request, next: Next) -> Response {
+    // Route templates (`/v1/jobs/{id}`), never the raw path: the label set stays closed.
     let route = req
         .extensions()
         .get::<MatchedPath>()
         .map(|p| p.as_str().to_string())
         .unwrap_or_else(|| "unmatched".to_string());
-    let method = req.method().to_string();
+    let method = method_label(req.method());
     let start = std::time::Instant::now();
     let resp = next.run(req).await;
     let status = resp.status().as_u16().to_string();
-    metrics::counter!("rotoropt_http_requests_total", "method" => method.clone(), "route" => route.clone(), "status" => status)
+    metrics::counter!("rotoropt_http_requests_total", "method" => method, "route" => route.clone(), "status" => status)
         .increment(1);
     metrics::histogram!("rotoropt_http_request_seconds", "method" => method, "route" => route)
         .record(start.elapsed().as_secs_f64());

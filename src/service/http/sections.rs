@@ -1,13 +1,14 @@
 //! `POST /v1/sections/evaluate`: a `section` job run inline (small body limit, one evaluation
 //! per core at a time), answered with the same result JSON the job would store.
 
-use super::error::{body_rejection, parse_json, ApiError};
+use super::error::{body_rejection, parse_json, require_json, ApiError};
 use super::AppState;
 use crate::job::{JobError, NullObserver};
 use crate::spec::ValidationErrors;
 use axum::body::Bytes;
 use axum::extract::rejection::BytesRejection;
 use axum::extract::{DefaultBodyLimit, State};
+use axum::http::HeaderMap;
 use axum::routing::post;
 use axum::{Json, Router};
 use serde_json::Value;
@@ -23,9 +24,17 @@ pub fn router(state: AppState) -> Router {
 
 async fn evaluate(
     State(st): State<AppState>,
+    headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Json<Value>, ApiError> {
-    let body = body.map_err(|r| body_rejection(r, st.config.max_section_body_bytes))?;
+    require_json(&headers)?;
+    let body = body.map_err(|r| {
+        body_rejection(
+            r,
+            st.config.max_section_body_bytes,
+            st.config.body_read_timeout,
+        )
+    })?;
     let mut doc = parse_json(&body)?;
     match doc.as_object_mut() {
         None => {
@@ -47,7 +56,7 @@ async fn evaluate(
             }
         },
     }
-    st.runner.validate(&doc).map_err(ApiError::Validation)?;
+    // Everything after the parse (validation included) runs on the blocking pool.
     let _slot = st
         .inline_slots
         .clone()
@@ -57,7 +66,16 @@ async fn evaluate(
     let runner = st.runner.clone();
     let out = tokio::task::spawn_blocking(move || {
         std::panic::catch_unwind(AssertUnwindSafe(|| {
-            runner.run(&doc, None, &mut NullObserver)
+            runner
+                .validate(&doc)
+                .map_err(JobError::Invalid)
+                .and_then(|v| match v.kind.as_str() {
+                    "section" => runner.run(&doc, None, &mut NullObserver),
+                    _ => Err(JobError::Invalid(ValidationErrors::single(
+                        "/kind",
+                        "this endpoint evaluates `section` jobs only",
+                    ))),
+                })
         }))
     })
     .await
@@ -68,7 +86,7 @@ async fn evaluate(
         Ok(Err(e)) => Err(ApiError::Job {
             code: e.code().to_string(),
             message: e.to_string(),
-            details: crate::service::jobs::error_json(&e)["details"].clone(),
+            details: e.to_json()["details"].clone(),
         }),
         Err(_) => Err(ApiError::Internal("section evaluation panicked".into())),
     }

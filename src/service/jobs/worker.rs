@@ -5,13 +5,16 @@
 //!   every write (iteration + resume state, progress) is fenced by the lease token, and whose
 //!   `is_cancelled` reads an `AtomicBool`;
 //! - the heartbeat task (on the async runtime, so a long iteration cannot starve it) renews the
-//!   lease every `heartbeat` and copies the job's `cancel_requested` into that flag; if the
-//!   lease is gone it raises the lost flag, and the job stops at its next iteration.
+//!   lease every `heartbeat` and, every `cancel_poll` in between, reads the job's
+//!   `cancel_requested` into that flag; if the lease is gone it raises the lost flag. The
+//!   pipeline reads the flags inside its long computations ([`crate::cancel`]), so a cancel
+//!   lands within about a second, and at once when this process answered the cancel request
+//!   ([`RunningJobs`]).
 //!
 //! A panic inside the job is caught (`catch_unwind`) and fails the job with code `worker-panic`;
 //! the worker goes on with the next job.
 
-use super::{error_json, JobRunner};
+use super::{error_json, JobRunner, RunningJobs};
 use crate::job::{JobError, JobObserver, ObserverError, ResumeFrom};
 use crate::service::db::{Claimed, JobState, Store};
 use serde_json::Value;
@@ -37,6 +40,10 @@ pub struct WorkerContext {
     pub wake: Arc<Notify>,
     /// Identifies this process in leases and stored iterations.
     pub process_id: String,
+    /// How often a running job's cancel flag is read between heartbeats.
+    pub cancel_poll: Duration,
+    /// The running jobs' cancel flags, for cancels answered by this process.
+    pub running: RunningJobs,
 }
 
 /// One worker's loop: claim, run, repeat, until `stop` turns true.
@@ -82,19 +89,33 @@ async fn run_claimed(
     let lost = Arc::new(AtomicBool::new(false));
     let shutting_down = Arc::new(AtomicBool::new(false));
     let token = job.lease_token.clone();
+    let _registered = ctx.running.register(&job.id, cancel.clone());
 
     // Heartbeat: renews the lease, reads the cancel flag, notices shutdown.
     let hb = {
         let (store, id, token) = (ctx.store.clone(), job.id.clone(), token.clone());
         let (cancel, lost, shutting_down) = (cancel.clone(), lost.clone(), shutting_down.clone());
         let (every, lease) = (ctx.heartbeat, ctx.lease.as_millis() as i64);
+        let poll_every = ctx.cancel_poll;
         tokio::spawn(async move {
             let mut tick = tokio::time::interval(every);
             tick.tick().await;
+            let mut poll = tokio::time::interval(poll_every);
+            poll.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+            poll.tick().await;
             let mut watching = true;
             loop {
                 tokio::select! {
                     _ = tick.tick() => {}
+                    _ = poll.tick() => {
+                        // A read only; the lease is renewed by the heartbeat above.
+                        match store.cancel_requested(&id, &token).await {
+                            Ok(Some(true)) => cancel.store(true, Ordering::SeqCst),
+                            Ok(_) => {}
+                            Err(e) => tracing::debug!(error = %e, "cancel poll failed"),
+                        }
+                        continue;
+                    }
                     r = stop.changed(), if watching => {
                         if r.is_err() || *stop.borrow() {
                             shutting_down.store(true, Ordering::SeqCst);
@@ -330,6 +351,13 @@ impl JobObserver for DbObserver {
 
     fn elapsed_s(&self) -> Option<f64> {
         Some(self.started.elapsed().as_secs_f64())
+    }
+    fn cancel_flag(&self) -> crate::cancel::CancelFlag {
+        crate::cancel::CancelFlag::any_of([
+            self.cancel.clone(),
+            self.lost.clone(),
+            self.shutting_down.clone(),
+        ])
     }
     fn is_cancelled(&self) -> bool {
         self.cancel.load(Ordering::SeqCst)

@@ -2,12 +2,13 @@
 //! frequency-constraint pitch θ = θ_tw·x (no collective, PHYSICS.md §3.6) → JSON result
 //! `{"frequencies": [{"mode", "per_rev", "hz", "energy"}], "shapes": …, "fan_plot": …}`.
 
-use super::error::BladeError;
-use super::fan::FanSettings;
-use super::modes::ModeSettings;
+use crate::blade::fan::FanSettings;
+use crate::blade::modes::ModeSettings;
+use crate::blade::{BladeError, BladeModel};
+use crate::cancel::CancelFlag;
 use crate::json::{num, to_value as explicit};
 use crate::spec::blade::{BladeSpec, DiscretizationSpec};
-use crate::spec::rotor::RotorSpec;
+use crate::spec::rotor::{Nondim, RotorSpec};
 use crate::spec::{from_value, ValidationErrors};
 use serde::Deserialize;
 use serde_json::{json, Value};
@@ -19,6 +20,8 @@ pub enum ModesJobError {
     Invalid(#[from] ValidationErrors),
     #[error("blade analysis failed: {0}")]
     Numerical(#[from] BladeError),
+    #[error("cancelled")]
+    Cancelled,
 }
 
 impl From<ModesJobError> for crate::job::JobError {
@@ -30,6 +33,7 @@ impl From<ModesJobError> for crate::job::JobError {
                 message: b.to_string(),
                 details: json!({}),
             },
+            ModesJobError::Cancelled => crate::job::JobError::Cancelled,
         }
     }
 }
@@ -68,28 +72,92 @@ struct ModesJob {
     output: Option<OutputSpec>,
 }
 
-/// Run a `modes` job document (see the module doc for the result layout).
-pub fn run_modes_job(spec: &Value) -> Result<Value, ModesJobError> {
+/// A `modes` job that passed validation: its model and output controls. Building it parses
+/// the document and evaluates the section constants, but solves nothing (no assembly, no
+/// eigenproblem), so it is cheap enough to run before a job is queued.
+pub struct ModesPlan {
+    model: BladeModel,
+    nd: Nondim,
+    out: OutputSpec,
+}
+
+/// Validate a `modes` job document and build its model.
+pub fn plan(spec: &Value) -> Result<ModesPlan, ValidationErrors> {
     let job: ModesJob = from_value(spec)?;
     if job.kind != "modes" {
-        return Err(ValidationErrors::single("/kind", "expected `modes`").into());
+        return Err(ValidationErrors::single("/kind", "expected `modes`"));
     }
     let out = job.output.unwrap_or(OutputSpec {
         modes: default_n_modes(),
         shape_stations: default_stations(),
         fan_omega_ratios: None,
     });
-    if !(1..=40).contains(&out.modes) {
-        return Err(ValidationErrors::single("/output/modes", "must be between 1 and 40").into());
+    let mut e = ValidationErrors::new();
+    if !(1..=MAX_MODES).contains(&out.modes) {
+        e.push(
+            "/output/modes",
+            format!("must be between 1 and {MAX_MODES}"),
+        );
     }
-    if !(2..=201).contains(&out.shape_stations) {
-        return Err(ValidationErrors::single(
+    if !(2..=MAX_STATIONS).contains(&out.shape_stations) {
+        e.push(
             "/output/shape_stations",
-            "must be between 2 and 201",
-        )
-        .into());
+            format!("must be between 2 and {MAX_STATIONS}"),
+        );
     }
+    if let Some(r) = &out.fan_omega_ratios {
+        if r.is_empty()
+            || r.len() > MAX_FAN_SPEEDS
+            || r.iter().any(|v| !(v.is_finite() && *v >= 0.0))
+        {
+            e.push(
+                "/output/fan_omega_ratios",
+                format!("a list of 1 to {MAX_FAN_SPEEDS} non-negative speeds"),
+            );
+        }
+    }
+    e.into_result()?;
     let (model, nd) = job.blade.to_model(&job.rotor, &job.discretization)?;
+    Ok(ModesPlan { model, nd, out })
+}
+
+impl ModesPlan {
+    /// Modes reported.
+    pub fn n_modes(&self) -> usize {
+        self.out.modes
+    }
+    /// Span stations of the sampled shapes.
+    pub fn shape_stations(&self) -> usize {
+        self.out.shape_stations
+    }
+    /// Rotor speeds of the fan plot.
+    pub fn fan_speeds(&self) -> usize {
+        self.out
+            .fan_omega_ratios
+            .as_ref()
+            .map_or(FanSettings::default().omega_ratios.len(), Vec::len)
+    }
+    /// Space elements of the blade model.
+    pub fn n_elements(&self) -> usize {
+        self.model.n_elements()
+    }
+}
+
+/// Most modes a `modes` job reports.
+pub const MAX_MODES: usize = 40;
+/// Most span stations of the sampled shapes.
+pub const MAX_STATIONS: usize = 201;
+/// Most rotor speeds of a fan plot.
+pub const MAX_FAN_SPEEDS: usize = 101;
+
+/// Run a `modes` job document (see the module doc for the result layout).
+pub fn run_modes_job(spec: &Value) -> Result<Value, ModesJobError> {
+    run(plan(spec)?, &CancelFlag::never())
+}
+
+/// Run a validated `modes` job; `cancel` is read between the eigenproblems.
+pub fn run(plan: ModesPlan, cancel: &CancelFlag) -> Result<Value, ModesJobError> {
+    let ModesPlan { model, nd, out } = plan;
     let settings = ModeSettings {
         n_modes: out.modes,
         pitch: 0.0,
@@ -104,7 +172,7 @@ pub fn run_modes_job(spec: &Value) -> Result<Value, ModesJobError> {
         )
         .into());
     }
-    let modes = super::modes::modes_of(&assembled, settings.n_modes)?;
+    let modes = crate::blade::modes::modes_of(&assembled, settings.n_modes)?;
 
     let frequencies: Vec<Value> = modes
         .frequencies
@@ -154,18 +222,14 @@ pub fn run_modes_job(spec: &Value) -> Result<Value, ModesJobError> {
         );
     }
 
+    if cancel.is_raised() {
+        return Err(ModesJobError::Cancelled);
+    }
     let mut fan_settings = FanSettings {
         n_modes: out.modes.min(n_red),
         ..FanSettings::default()
     };
     if let Some(r) = out.fan_omega_ratios {
-        if r.is_empty() || r.iter().any(|v| !(v.is_finite() && *v >= 0.0)) {
-            return Err(ValidationErrors::single(
-                "/output/fan_omega_ratios",
-                "non-empty list of non-negative speeds",
-            )
-            .into());
-        }
         fan_settings.omega_ratios = r;
     }
     let fan = model.fan_plot(&fan_settings)?;

@@ -10,6 +10,11 @@
 //! `(iteration, state)` as [`ResumeFrom`], and the runner continues with iteration + 1, so the
 //! stored history has no gap and no duplicate.
 
+pub mod cost;
+pub mod modes;
+
+pub use cost::JobCost;
+
 use crate::spec::sweep::{apply, SweepSpec, SweepTarget};
 use crate::spec::{from_value, ValidationErrors};
 use serde::{Deserialize, Serialize};
@@ -46,6 +51,12 @@ pub trait JobObserver {
     /// records' wall time (the core never reads a clock itself).
     fn elapsed_s(&self) -> Option<f64> {
         None
+    }
+    /// The flag the pipeline reads inside long computations (between trim sweeps, around the
+    /// Floquet analysis), raised together with [`Self::is_cancelled`]. The default is never
+    /// raised: such an observer is asked only between iterations.
+    fn cancel_flag(&self) -> crate::cancel::CancelFlag {
+        crate::cancel::CancelFlag::never()
     }
 }
 
@@ -90,6 +101,16 @@ impl JobError {
             JobError::Observer(_) => "lease-lost",
         }
     }
+    /// The stored and returned form: `{code, message, details}`.
+    pub fn to_json(&self) -> Value {
+        let details = match self {
+            JobError::Invalid(v) => json!({ "errors": v.errors }),
+            JobError::Numerical { details, .. } => details.clone(),
+            _ => Value::Null,
+        };
+        json!({ "code": self.code(), "message": self.to_string(), "details": details })
+    }
+
     /// A failure worth retrying on another worker (only lost leases: numerics are deterministic).
     pub fn is_retryable(&self) -> bool {
         matches!(self, JobError::Observer(_))
@@ -121,13 +142,32 @@ pub fn kind_of(spec: &Value) -> Result<String, ValidationErrors> {
     }
 }
 
+/// A job document that passed validation: its kind (after the preset was resolved) and what
+/// running it is estimated to cost.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Validated {
+    pub kind: String,
+    pub cost: JobCost,
+}
+
 /// Validate a job document without running it (the API calls this before queueing).
-pub fn validate(spec: &Value) -> Result<(), ValidationErrors> {
+///
+/// Validation is bounded work: the document's sizes are checked first
+/// ([`crate::spec::limits`]), then it is parsed and its ranges checked, and the section
+/// constants of its spar are evaluated (microseconds per ply). Nothing is solved: no modes, no
+/// trim; a numerical failure is the worker's, reported as a failed job with its typed error.
+pub fn validate(spec: &Value) -> Result<Validated, ValidationErrors> {
+    crate::spec::limits::check_document(spec)?;
     let spec = &crate::spec::presets::resolve(spec)?;
-    match kind_of(spec)?.as_str() {
-        "sweep" => sweep_plan(spec).map(|_| ()),
-        kind => validate_single(kind, spec),
-    }
+    let kind = kind_of(spec)?;
+    let cost = match kind.as_str() {
+        "sweep" => {
+            let plan = sweep_plan(spec)?;
+            plan.point_cost.repeated(plan.values.len())
+        }
+        kind => validate_single(kind, spec)?,
+    };
+    Ok(Validated { kind, cost })
 }
 
 /// Run a job document to completion and return its result JSON.
@@ -136,6 +176,7 @@ pub fn run(
     resume: Option<ResumeFrom>,
     observer: &mut dyn JobObserver,
 ) -> Result<Value, JobError> {
+    crate::spec::limits::check_document(spec)?;
     let spec = &crate::spec::presets::resolve(spec)?;
     match kind_of(spec)?.as_str() {
         "sweep" => run_sweep(spec, resume, observer),
@@ -145,7 +186,7 @@ pub fn run(
                 return Err(JobError::Cancelled);
             }
             observer.on_progress(0.0, kind);
-            let result = run_single(kind, spec)?;
+            let result = run_single(kind, spec, &observer.cancel_flag())?;
             observer.on_progress(1.0, "done");
             Ok(result)
         }
@@ -162,6 +203,8 @@ struct SweepPlan {
     target: SweepTarget,
     values: Vec<f64>,
     variable: String,
+    /// The costlier of the first and last grid point.
+    point_cost: JobCost,
 }
 
 fn sweep_plan(spec: &Value) -> Result<SweepPlan, ValidationErrors> {
@@ -194,16 +237,20 @@ fn sweep_plan(spec: &Value) -> Result<SweepPlan, ValidationErrors> {
     let point = Value::Object(point);
     let target = sweep.target(&point)?;
     // Every grid point must be a valid job; checking the first and last catches range errors of
-    // monotone grids without validating ten thousand documents up front.
-    for v in [sweep.values[0], sweep.values[sweep.values.len() - 1]] {
-        validate_single(&of, &apply(&point, &target, v))?;
-    }
+    // monotone grids without validating ten thousand documents up front (and their costs bound
+    // those of the points between when the cost grows with the variable).
+    let first = validate_single(&of, &apply(&point, &target, sweep.values[0]))?;
+    let last = validate_single(
+        &of,
+        &apply(&point, &target, sweep.values[sweep.values.len() - 1]),
+    )?;
     Ok(SweepPlan {
         of,
         point,
         target,
         values: sweep.values,
         variable: sweep.variable,
+        point_cost: first.max(last),
     })
 }
 
@@ -216,6 +263,7 @@ fn run_sweep(
     observer: &mut dyn JobObserver,
 ) -> Result<Value, JobError> {
     let plan = sweep_plan(spec)?;
+    let cancel = observer.cancel_flag();
     let first_new = resume.map(|r| r.iteration + 1).unwrap_or(0);
     let n = plan.values.len();
     let mut points = Vec::with_capacity(n);
@@ -224,7 +272,7 @@ fn run_sweep(
             return Err(JobError::Cancelled);
         }
         let doc = apply(&plan.point, &plan.target, value);
-        let result = run_single(&plan.of, &doc)?;
+        let result = run_single(&plan.of, &doc, &cancel)?;
         let record = json!({
             "iteration": i,
             "variable": plan.variable,
@@ -243,19 +291,33 @@ fn run_sweep(
     Ok(json!({ "of": plan.of, "variable": plan.variable, "points": points }))
 }
 
-/// Validate one non-sweep job document.
-fn validate_single(kind: &str, spec: &Value) -> Result<(), ValidationErrors> {
+/// Validate one non-sweep job document and estimate its cost.
+fn validate_single(kind: &str, spec: &Value) -> Result<JobCost, ValidationErrors> {
     match kind {
-        "section" => section_job(spec).map(|_| ()),
-        "modes" => crate::blade::job::run_modes_job(spec)
-            .map(|_| ())
-            .or_else(|e| match e {
-                crate::blade::job::ModesJobError::Invalid(v) => Err(v),
-                // A numerical failure is not a validation error: the job is valid and fails when run.
-                crate::blade::job::ModesJobError::Numerical(_) => Ok(()),
-            }),
-        "analysis" => crate::spec::analysis::case_from_job(spec).map(|_| ()),
-        "optimization" => crate::optimization::plan(spec).map(|_| ()),
+        "section" => {
+            let (spar, derivatives) = section_job(spec)?;
+            let n_vars = spar
+                .get("design_variables")
+                .and_then(Value::as_object)
+                .map_or(0, |m| m.len());
+            Ok(cost::section(n_vars, derivatives))
+        }
+        "modes" => {
+            let p = modes::plan(spec)?;
+            Ok(cost::modes(cost::ModesSize {
+                n_elements: p.n_elements(),
+                n_modes: p.n_modes(),
+                shape_stations: p.shape_stations(),
+                fan_speeds: p.fan_speeds(),
+            }))
+        }
+        "analysis" => {
+            let (job, case, _) = crate::spec::analysis::case_from_job(spec)?;
+            Ok(cost::analysis(crate::spec::analysis::analysis_size(
+                &job, &case,
+            )))
+        }
+        "optimization" => Ok(cost::optimization(crate::optimization::plan(spec)?.size())),
         other => Err(ValidationErrors::single(
             "/kind",
             format!("job kind `{other}` is not available in this build yet"),
@@ -264,15 +326,19 @@ fn validate_single(kind: &str, spec: &Value) -> Result<(), ValidationErrors> {
 }
 
 /// Run one non-sweep job document.
-fn run_single(kind: &str, spec: &Value) -> Result<Value, JobError> {
+fn run_single(
+    kind: &str,
+    spec: &Value,
+    cancel: &crate::cancel::CancelFlag,
+) -> Result<Value, JobError> {
     match kind {
         "section" => {
             let (spar, derivatives) = section_job(spec)?;
             Ok(crate::section::evaluate_json(&spar, derivatives)
                 .map_err(|e| e.prefixed("/spar"))?)
         }
-        "modes" => Ok(crate::blade::job::run_modes_job(spec)?),
-        "analysis" => crate::analysis::run_analysis_job(spec),
+        "modes" => Ok(modes::run(modes::plan(spec)?, cancel)?),
+        "analysis" => crate::analysis::run_analysis_job(spec, cancel),
         other => Err(JobError::Invalid(ValidationErrors::single(
             "/kind",
             format!("job kind `{other}` is not available in this build yet"),
