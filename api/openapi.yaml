@@ -7,7 +7,14 @@ info:
     service. Errors are RFC 9457 `application/problem+json` documents with a stable kebab-case
     `code`; validation failures (422) list the offending fields as JSON Pointers in `errors`.
     Non-finite numbers cannot appear in JSON: results encode them as the strings "NaN",
-    "Infinity" and "-Infinity".
+    "Infinity" and "-Infinity". Integers must fit in 64 bits; a larger integer literal makes
+    the body malformed JSON (400 `malformed-json`).
+
+    Limits (docs/service.md): request targets up to 8 KiB (414 above), bodies up to 8 MiB for
+    jobs and 64 KiB for section evaluations (413), bodies must be `application/json` (415), a
+    request must accept the route's media type (406), a stalled body gets 408, a busy store or a
+    request past the request timeout gets 503 with `Retry-After`, and a job whose estimated CPU
+    time or result size exceeds the configured limits gets 422 naming the fields that drive it.
 paths:
   /v1/jobs:
     post:
@@ -24,6 +31,9 @@ paths:
         content:
           application/json:
             schema: { $ref: "#/components/schemas/JobSpec" }
+            examples:
+              section: { value: {"kind": "section", "spar": {"box": {"outer_width": 0.10668, "outer_height": 0.05588}, "material": {"e1": 141960000000.0, "e2": 9790000000.0, "g12": 6000000000.0, "nu12": 0.42, "density": 1600}, "ply_thickness": 0.000127, "angle_convention": "contour", "walls": {"top": "[0_3/(15/-15)_3/(45/-45)_2]_s", "bottom": "[0_3/(15/-15)_3/(45/-45)_2]_s", "left": "[0_3/(15/-15)_3/(45/-45)_2]_s", "right": "[0_3/(15/-15)_3/(45/-45)_2]_s"}, "design_variables": {}}, "derivatives": true} }
+              preset: { value: { preset: baseline-b } }
       responses:
         "202":
           description: Queued (or the job already created with this Idempotency-Key)
@@ -32,17 +42,26 @@ paths:
           content:
             application/json:
               schema: { $ref: "#/components/schemas/Job" }
+          links:
+            GetJob: { operationId: getJob, parameters: { id: "$response.body#/id" } }
+            ListIterations: { operationId: listIterations, parameters: { id: "$response.body#/id" } }
+            JobEvents: { operationId: jobEvents, parameters: { id: "$response.body#/id" } }
+            CancelJob: { operationId: cancelJob, parameters: { id: "$response.body#/id" } }
         "400": { $ref: "#/components/responses/Problem" }
         "409": { $ref: "#/components/responses/Problem" }
         "413": { $ref: "#/components/responses/Problem" }
         "415": { $ref: "#/components/responses/Problem" }
         "422": { $ref: "#/components/responses/Problem" }
+        "408": { $ref: "#/components/responses/Problem" }
+        "406": { $ref: "#/components/responses/Problem" }
+        "414": { $ref: "#/components/responses/Problem" }
+        "503": { $ref: "#/components/responses/Busy" }
     get:
       operationId: listJobs
       summary: List jobs, newest first, with cursor pagination
       parameters:
         - { name: state, in: query, schema: { $ref: "#/components/schemas/JobState" } }
-        - { name: kind, in: query, schema: { type: string } }
+        - { name: kind, in: query, schema: { type: string, enum: [section, sweep, modes, analysis, optimization] } }
         - { name: cursor, in: query, description: "next_cursor of the previous page", schema: { type: string } }
         - { name: limit, in: query, schema: { type: integer, minimum: 1, maximum: 500, default: 50 } }
       responses:
@@ -57,6 +76,9 @@ paths:
                   jobs: { type: array, items: { $ref: "#/components/schemas/Job" } }
                   next_cursor: { type: [string, "null"] }
         "400": { $ref: "#/components/responses/Problem" }
+        "406": { $ref: "#/components/responses/Problem" }
+        "414": { $ref: "#/components/responses/Problem" }
+        "503": { $ref: "#/components/responses/Busy" }
   /v1/jobs/{id}:
     get:
       operationId: getJob
@@ -69,6 +91,9 @@ paths:
             application/json:
               schema: { $ref: "#/components/schemas/Job" }
         "404": { $ref: "#/components/responses/Problem" }
+        "406": { $ref: "#/components/responses/Problem" }
+        "414": { $ref: "#/components/responses/Problem" }
+        "503": { $ref: "#/components/responses/Busy" }
   /v1/jobs/{id}/iterations:
     get:
       operationId: listIterations
@@ -105,6 +130,9 @@ paths:
               schema: { type: string }
         "400": { $ref: "#/components/responses/Problem" }
         "404": { $ref: "#/components/responses/Problem" }
+        "406": { $ref: "#/components/responses/Problem" }
+        "414": { $ref: "#/components/responses/Problem" }
+        "503": { $ref: "#/components/responses/Busy" }
   /v1/jobs/{id}/events:
     get:
       operationId: jobEvents
@@ -115,14 +143,28 @@ paths:
         stream ends after the terminal state event.
       parameters:
         - { $ref: "#/components/parameters/JobId" }
-        - { name: Last-Event-ID, in: header, schema: { type: integer } }
+        - name: Last-Event-ID
+          in: header
+          description: The id of the last event received; a value that is not an integer is 400.
+          schema: { type: integer, minimum: 0 }
       responses:
         "200":
           description: Event stream
           content:
             text/event-stream:
-              schema: { type: string }
+              schema:
+                description: One event; `data` is the JSON text of `{"state"}` or `{"iteration", "record"}`.
+                type: object
+                required: [event, data, id]
+                properties:
+                  event: { type: string, enum: [state, iteration] }
+                  data: { type: string }
+                  id: { type: string, pattern: "^[0-9]+$" }
+        "400": { $ref: "#/components/responses/Problem" }
         "404": { $ref: "#/components/responses/Problem" }
+        "406": { $ref: "#/components/responses/Problem" }
+        "414": { $ref: "#/components/responses/Problem" }
+        "503": { $ref: "#/components/responses/Busy" }
   /v1/jobs/{id}/cancel:
     post:
       operationId: cancelJob
@@ -136,6 +178,11 @@ paths:
               schema: { $ref: "#/components/schemas/Job" }
         "404": { $ref: "#/components/responses/Problem" }
         "409": { $ref: "#/components/responses/Problem" }
+        "415": { $ref: "#/components/responses/Problem" }
+        "408": { $ref: "#/components/responses/Problem" }
+        "406": { $ref: "#/components/responses/Problem" }
+        "414": { $ref: "#/components/responses/Problem" }
+        "503": { $ref: "#/components/responses/Busy" }
   /v1/presets:
     get:
       operationId: listPresets
@@ -155,6 +202,9 @@ paths:
                       properties:
                         name: { type: string }
                         description: { type: string }
+        "406": { $ref: "#/components/responses/Problem" }
+        "414": { $ref: "#/components/responses/Problem" }
+        "503": { $ref: "#/components/responses/Busy" }
   /v1/presets/{name}:
     get:
       operationId: getPreset
@@ -168,6 +218,9 @@ paths:
             application/json:
               schema: { $ref: "#/components/schemas/JobSpec" }
         "404": { $ref: "#/components/responses/Problem" }
+        "406": { $ref: "#/components/responses/Problem" }
+        "414": { $ref: "#/components/responses/Problem" }
+        "503": { $ref: "#/components/responses/Busy" }
   /v1/sections/evaluate:
     post:
       operationId: evaluateSection
@@ -176,7 +229,9 @@ paths:
         required: true
         content:
           application/json:
-            schema: { $ref: "#/components/schemas/JobSpec" }
+            schema: { $ref: "#/components/schemas/SectionEvaluation" }
+            examples:
+              baseline: { value: {"spar": {"box": {"outer_width": 0.10668, "outer_height": 0.05588}, "material": {"e1": 141960000000.0, "e2": 9790000000.0, "g12": 6000000000.0, "nu12": 0.42, "density": 1600}, "ply_thickness": 0.000127, "angle_convention": "contour", "walls": {"top": "[0_3/(15/-15)_3/(45/-45)_2]_s", "bottom": "[0_3/(15/-15)_3/(45/-45)_2]_s", "left": "[0_3/(15/-15)_3/(45/-45)_2]_s", "right": "[0_3/(15/-15)_3/(45/-45)_2]_s"}, "design_variables": {}}} }
       responses:
         "200":
           description: The section result (the same JSON a section job stores)
@@ -186,19 +241,42 @@ paths:
         "400": { $ref: "#/components/responses/Problem" }
         "413": { $ref: "#/components/responses/Problem" }
         "422": { $ref: "#/components/responses/Problem" }
+        "415": { $ref: "#/components/responses/Problem" }
+        "408": { $ref: "#/components/responses/Problem" }
+        "406": { $ref: "#/components/responses/Problem" }
+        "414": { $ref: "#/components/responses/Problem" }
+        "503": { $ref: "#/components/responses/Busy" }
   /healthz:
     get:
       operationId: healthz
       summary: The process is alive
       responses:
-        "200": { description: OK }
+        "200":
+          description: OK
+          content:
+            application/json:
+              schema: { type: object, required: [status], properties: { status: { const: ok } } }
+        "406": { $ref: "#/components/responses/Problem" }
+        "414": { $ref: "#/components/responses/Problem" }
+        "503": { $ref: "#/components/responses/Busy" }
   /readyz:
     get:
       operationId: readyz
       summary: The database is reachable
       responses:
-        "200": { description: Ready }
-        "503": { $ref: "#/components/responses/Problem" }
+        "200":
+          description: Ready
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [status, database]
+                properties:
+                  status: { const: ready }
+                  database: { type: string, enum: [sqlite, postgres] }
+        "503": { $ref: "#/components/responses/Busy" }
+        "406": { $ref: "#/components/responses/Problem" }
+        "414": { $ref: "#/components/responses/Problem" }
   /metrics:
     get:
       operationId: metrics
@@ -209,6 +287,9 @@ paths:
           content:
             text/plain:
               schema: { type: string }
+        "406": { $ref: "#/components/responses/Problem" }
+        "414": { $ref: "#/components/responses/Problem" }
+        "503": { $ref: "#/components/responses/Busy" }
   /openapi.json:
     get:
       operationId: openapi
@@ -219,6 +300,9 @@ paths:
           content:
             application/json:
               schema: { type: object }
+        "406": { $ref: "#/components/responses/Problem" }
+        "414": { $ref: "#/components/responses/Problem" }
+        "503": { $ref: "#/components/responses/Busy" }
 components:
   parameters:
     JobId:
@@ -232,16 +316,119 @@ components:
       content:
         application/problem+json:
           schema: { $ref: "#/components/schemas/Problem" }
+    Busy:
+      description: The store is busy or the request timed out; retry after `Retry-After` seconds
+      headers:
+        Retry-After: { schema: { type: integer }, description: seconds }
+      content:
+        application/problem+json:
+          schema: { $ref: "#/components/schemas/Problem" }
   schemas:
     JobState:
       type: string
       enum: [queued, running, retrying, succeeded, failed, cancelled]
     JobSpec:
+      description: |
+        A job document (DESIGN.md §3.2, docs/service.md): `kind` selects the job, or `preset`
+        names a built-in document whose members the others override (RFC 7386). Unknown fields
+        are errors; the members of each kind are described in README.md and docs/.
+      oneOf:
+        - { $ref: "#/components/schemas/SectionJob" }
+        - { $ref: "#/components/schemas/ModesJob" }
+        - { $ref: "#/components/schemas/AnalysisJob" }
+        - { $ref: "#/components/schemas/SweepJob" }
+        - { $ref: "#/components/schemas/OptimizationJob" }
+        - { $ref: "#/components/schemas/PresetJob" }
+    PresetJob:
       type: object
-      description: A job document (DESIGN.md §3.2); `kind` selects the job. Unknown fields are errors.
-      required: [kind]
+      required: [preset]
       properties:
-        kind: { type: string, enum: [section, sweep, modes, analysis, optimization] }
+        preset: { type: string, maxLength: 256, description: "a name from GET /v1/presets" }
+      additionalProperties: true
+    SectionJob:
+      type: object
+      required: [kind, spar]
+      properties:
+        kind: { const: section }
+        spar: { $ref: "#/components/schemas/Spar" }
+        derivatives: { type: boolean }
+      additionalProperties: false
+    SectionEvaluation:
+      description: A section job; `kind` may be left out.
+      type: object
+      required: [spar]
+      properties:
+        kind: { const: section }
+        spar: { $ref: "#/components/schemas/Spar" }
+        derivatives: { type: boolean }
+      additionalProperties: false
+    Spar:
+      type: object
+      description: Box, material, ply thickness and the four walls in the paper's stacking notation (SI).
+      required: [box, material, ply_thickness, walls]
+      properties:
+        box: { type: object }
+        material: { type: object }
+        ply_thickness: { type: number, exclusiveMinimum: 0 }
+        walls:
+          type: object
+          required: [top, bottom, left, right]
+          properties:
+            top: { type: [string, array], maxLength: 4096 }
+            bottom: { type: [string, array], maxLength: 4096 }
+            left: { type: [string, array], maxLength: 4096 }
+            right: { type: [string, array], maxLength: 4096 }
+        design_variables: { type: object, additionalProperties: { type: number } }
+      additionalProperties: true
+    ModesJob:
+      type: object
+      required: [kind, rotor, blade]
+      properties:
+        kind: { const: modes }
+        rotor: { type: object }
+        blade: { type: object }
+        discretization: { type: object }
+        output: { type: object }
+      additionalProperties: false
+    AnalysisJob:
+      type: object
+      required: [kind, rotor, blade, flight]
+      properties:
+        kind: { const: analysis }
+        rotor: { type: object }
+        blade: { type: object }
+        flight: { type: object }
+        discretization: { type: object }
+        aero: { type: object }
+        inflow: { type: object }
+        settings: { type: object }
+        sensitivities: { type: boolean }
+      additionalProperties: false
+    SweepJob:
+      type: object
+      required: [kind, of, sweep]
+      properties:
+        kind: { const: sweep }
+        of: { type: string, enum: [section, modes, analysis] }
+        sweep:
+          type: object
+          required: [variable, values]
+          properties:
+            variable: { type: string, maxLength: 4096 }
+            values: { type: array, items: { type: number }, minItems: 1, maxItems: 10000 }
+          additionalProperties: false
+      additionalProperties: true
+    OptimizationJob:
+      type: object
+      required: [kind, rotor, blade, flight, design_variables]
+      properties:
+        kind: { const: optimization }
+        rotor: { type: object }
+        blade: { type: object }
+        flight: { type: object }
+        design_variables: { type: object }
+        constraints: { type: object }
+        optimizer: { type: object }
       additionalProperties: true
     Job:
       type: object

@@ -224,10 +224,20 @@ async fn list(
         None => None,
         Some(s) => Some(JobState::parse(s).ok_or_else(|| {
             ApiError::BadRequest(format!(
-                "state must be one of queued, running, retrying, succeeded, failed, cancelled; got `{s}`"
+                "state must be one of queued, running, retrying, succeeded, failed, cancelled; got `{}`",
+                s.chars().take(64).collect::<String>()
             ))
         })?),
     };
+    if let Some(k) = q.kind.as_deref() {
+        if !crate::job::KINDS.contains(&k) {
+            return Err(ApiError::BadRequest(format!(
+                "kind must be one of {}; got `{}`",
+                crate::job::KINDS.join(", "),
+                k.chars().take(64).collect::<String>()
+            )));
+        }
+    }
     let limit = q.limit.unwrap_or(50);
     if !(1..=500).contains(&limit) {
         return Err(ApiError::BadRequest(
@@ -408,7 +418,10 @@ async fn events(
             .to_str()
             .ok()
             .and_then(|s| s.trim().parse().ok())
-            .ok_or_else(|| ApiError::BadRequest("Last-Event-ID must be an integer".into()))?,
+            .filter(|n: &i64| *n >= 0)
+            .ok_or_else(|| {
+                ApiError::BadRequest("Last-Event-ID must be a non-negative integer".into())
+            })?,
     };
     if st.store.job_state(&id).await?.is_none() {
         return Err(ApiError::NotFound(format!("job {id}")));
