@@ -237,9 +237,24 @@ pub fn modal_model_cancellable(
     };
     let asm0 = blade.assemble(0.0, 1.0)?;
     check()?;
-    let n_compute = settings.modes_computed.min(asm0.k.nrows());
-    let modes = crate::blade::modes::modes_of(&asm0, n_compute)?;
-    let (phi, freqs) = select_modes(&modes, &settings.trim_modes)?;
+    // The named basis modes are looked for among the lowest `modes_computed`; a layup that
+    // pushes one of them higher (the axial mode of a ±90° spar) gets up to four times as many
+    // before the analysis gives up.
+    let n_rows = asm0.k.nrows();
+    let mut n_compute = settings.modes_computed.min(n_rows);
+    let (modes, phi, freqs) = loop {
+        let modes = crate::blade::modes::modes_of(&asm0, n_compute)?;
+        match select_modes(&modes, &settings.trim_modes) {
+            Ok((phi, freqs)) => break (modes, phi, freqs),
+            Err(AnalysisError::MissingMode { .. })
+                if n_compute < n_rows && n_compute < 4 * settings.modes_computed =>
+            {
+                check()?;
+                n_compute = (2 * n_compute).min(n_rows);
+            }
+            Err(e) => return Err(e),
+        }
+    };
     let (lo, hi) = DEFAULT_PITCH_RANGE;
     let mut pitch_nodes = Vec::with_capacity(DEFAULT_NODES);
     check()?;
@@ -354,6 +369,8 @@ pub struct TrimmedResponse {
     pub trim_iterations: usize,
     pub trim_evaluations: usize,
     pub trim_residual: Vec<f64>,
+    /// Set when the configured trim failed and a fallback converged: what happened.
+    pub trim_fallback: Option<String>,
 }
 
 impl TrimmedResponse {
@@ -674,10 +691,73 @@ pub fn trimmed_response_from(
 ) -> Result<TrimmedResponse, AnalysisError> {
     let n_xi = 4 * case.settings.fet.time_elements * model.labels.len();
     let start = start.filter(|s| s.unknowns.len() == 6 && s.xi.len() == n_xi);
-    crate::parallel::on_pool(|| match case.settings.trim.method {
-        TrimMethod::Coupled => coupled_trim(case, model, start),
-        TrimMethod::Nested => nested_trim(case, model, start),
+    crate::parallel::on_pool(|| {
+        let first = solve_trim(case, model, start, &case.settings.trim);
+        let Err(error) = first else {
+            return first;
+        };
+        if !case.settings.trim.fallback || matches!(error, AnalysisError::Cancelled) {
+            return Err(error);
+        }
+        // The trim failed from this start: try the other scheme, then the damped one without the
+        // coarse phase (each solves the same equations), before the analysis fails with the
+        // first error. The fallbacks are cold starts.
+        for fallback in trim_fallbacks(&case.settings.trim) {
+            if let Ok(mut t) = solve_trim(case, model, None, &fallback) {
+                t.trim_fallback = Some(format!(
+                    "the {} trim failed ({error}); converged with the {} trim, relaxation {}, coarse phase {}",
+                    case.settings.trim.method.as_str(),
+                    fallback.method.as_str(),
+                    fallback.relaxation,
+                    if fallback.coarse_residual_above.is_some() { "on" } else { "off" },
+                ));
+                return Ok(t);
+            }
+            case.check_cancelled()?;
+        }
+        Err(error)
     })
+}
+
+/// One trim attempt with `settings`.
+fn solve_trim(
+    case: &Case,
+    model: &ModalModel,
+    start: Option<&TrimStart>,
+    settings: &TrimSettings,
+) -> Result<TrimmedResponse, AnalysisError> {
+    if settings == &case.settings.trim {
+        return match settings.method {
+            TrimMethod::Coupled => coupled_trim(case, model, start),
+            TrimMethod::Nested => nested_trim(case, model, start),
+        };
+    }
+    let mut c = case.clone();
+    c.settings.trim = *settings;
+    match settings.method {
+        TrimMethod::Coupled => coupled_trim(&c, model, start),
+        TrimMethod::Nested => nested_trim(&c, model, start),
+    }
+}
+
+/// The fallback trims, in order, after the configured one failed: the other scheme, then the
+/// coupled scheme with relaxation 0.5 and no coarse phase.
+fn trim_fallbacks(s: &TrimSettings) -> Vec<TrimSettings> {
+    let other = TrimSettings {
+        method: match s.method {
+            TrimMethod::Coupled => TrimMethod::Nested,
+            TrimMethod::Nested => TrimMethod::Coupled,
+        },
+        ..*s
+    };
+    let damped = TrimSettings {
+        method: TrimMethod::Coupled,
+        relaxation: 0.5,
+        coarse_residual_above: None,
+        max_iterations: 2 * s.max_iterations,
+        ..*s
+    };
+    vec![other, damped]
 }
 
 fn trim_failure(e: TrimError<AnalysisError>) -> AnalysisError {
@@ -753,6 +833,7 @@ fn trimmed_at(
         trim_iterations: iterations,
         trim_evaluations: evaluations,
         trim_residual: residual,
+        trim_fallback: None,
     })
 }
 
@@ -1319,6 +1400,10 @@ pub fn run_analysis_job(
         },
     });
     let mut warnings: Vec<String> = Vec::new();
+    if let Some(f) = &trimmed.trim_fallback {
+        out["trim"]["fallback"] = json!(f);
+        warnings.push(format!("trim: {f}"));
+    }
     let stability_part = if derivatives.is_empty() {
         stability(&case, &model, &trimmed)
     } else {

@@ -5,8 +5,10 @@
 //! Reference: a convergence study. PHYSICS.md's rule sets the project default: the smallest
 //! N_t whose next refinement changes every 4/rev load by less than 1 % (components below 2 % of
 //! the largest force or moment ignored). Measured (this test prints the table): N_t = 4 is off
-//! by 71 % (F_z), 6 by 7.9 %, 8 by 1.2 % (M_z), 12 by 0.06 % against N_t = 16, so the default
-//! is N_t = 12 (`spec::analysis::DEFAULT_TIME_ELEMENTS`). Modes: 8 → 10 changes them by ≤ 2.2 %.
+//! by 71 % (F_z), 6 by 7.9 %, 8 by 1.2 % (M_z), 12 by 0.06 % against N_t = 16, so the rule
+//! picks N_t = 12 at the paper's design. The default (`spec::analysis::DEFAULT_TIME_ELEMENTS`) is
+//! 16 because N_t = 12 has a false resonance near the axial mode (the last test here). Modes:
+//! 8 → 10 changes them by ≤ 2.2 %.
 
 use rotoropt::analysis::{self, flight_condition, modal_model, trimmed_response};
 use rotoropt::loads::force_summation::root_loads;
@@ -58,7 +60,8 @@ fn hub_loads_converge_with_time_elements() {
         .find(|&k| rel_change(&loads[k], &loads[k + 1]) < 0.01)
         .map(|k| nts[k])
         .unwrap();
-    assert_eq!(chosen, rotoropt::spec::analysis::DEFAULT_TIME_ELEMENTS);
+    assert_eq!(chosen, 12);
+    assert!(rotoropt::spec::analysis::DEFAULT_TIME_ELEMENTS >= chosen);
     // Refinement converges monotonically toward the finest mesh.
     for k in 0..nts.len() - 2 {
         assert!(rel_change(&loads[k + 1], &finest) < rel_change(&loads[k], &finest));
@@ -119,4 +122,47 @@ fn fet_agrees_with_harmonic_balance_on_the_trimmed_blade() {
         "FET vs HB: {}",
         rel_change(&fet4, &hb4)
     );
+}
+
+/// J along θ₁ at (θ₁, 90°, 19.84°) on the uncoupled layup, 0.01° apart (the optimizer found a
+/// +2.9 % spike at 28.10°). Cause (docs/forward_flight.md, "A false resonance of the time
+/// mesh"): the periodic FET mesh of N_t = 12 has a spurious eigenvalue at 25.9/rev, and the
+/// axial mode 1A of the trim basis sits at 25.86/rev there, so the 4/rev in-plane hub loads get
+/// a false resonance. Reference: smoothness, measured by the second difference. At the default
+/// N_t = 16 every |Δ²J|/J < 1e-5 (measured 2e-8); at N_t = 12 the spike is there (> 1 %), which
+/// ties it to the time mesh and not to the aerodynamics or the trim.
+#[test]
+fn j_is_smooth_where_the_old_time_mesh_had_a_false_resonance() {
+    let mut doc: Value =
+        serde_json::from_str(include_str!("../examples/optimization_uncoupled.json")).unwrap();
+    for k in ["design_variables", "constraints", "optimizer"] {
+        doc.as_object_mut().unwrap().remove(k);
+    }
+    doc["kind"] = "analysis".into();
+    let line = |nt: usize| -> Vec<f64> {
+        (0..11)
+            .map(|k| {
+                let mut d = doc.clone();
+                d["discretization"]["time_elements"] = nt.into();
+                d["blade"]["spar"]["design_variables"] =
+                    serde_json::json!({"theta1": 28.05 + 0.01 * k as f64, "theta2": 90.0, "theta3": 19.84});
+                rotoropt::job::run(&d, None, &mut rotoropt::job::NullObserver).unwrap()["objective"]
+                    .as_f64()
+                    .unwrap()
+            })
+            .collect()
+    };
+    let worst_second_difference = |j: &[f64]| {
+        j.windows(3)
+            .map(|w| (w[0] - 2.0 * w[1] + w[2]).abs() / w[1])
+            .fold(0.0, f64::max)
+    };
+    let fine = line(rotoropt::spec::analysis::DEFAULT_TIME_ELEMENTS);
+    assert!(worst_second_difference(&fine) < 1e-5, "{fine:?}");
+    let old = line(12);
+    let chord = |j: &[f64], k: usize| j[0] + (j[10] - j[0]) * k as f64 / 10.0;
+    let spike = (0..11)
+        .map(|k| old[k] / chord(&old, k) - 1.0)
+        .fold(0.0, f64::max);
+    assert!(spike > 0.01, "N_t = 12 spike {spike}: {old:?}");
 }

@@ -80,6 +80,7 @@ fn sweep_stores_one_record_per_point_and_resumes_without_gap_or_duplicate() {
         Some(ResumeFrom {
             iteration: 2,
             state: json!({"next_index": 3}),
+            history: vec![],
         }),
         &mut resumed,
     )

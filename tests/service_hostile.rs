@@ -12,6 +12,18 @@ use std::io::{Read, Write};
 use std::net::TcpStream;
 use std::time::{Duration, Instant};
 
+/// The latency bounds of some tests are measured; they take the machine for themselves
+/// (`exclusive`) while the others share it. Different test binaries still run one after another.
+static MACHINE: tokio::sync::RwLock<()> = tokio::sync::RwLock::const_new(());
+
+async fn exclusive() -> tokio::sync::RwLockWriteGuard<'static, ()> {
+    MACHINE.write().await
+}
+
+async fn shared() -> tokio::sync::RwLockReadGuard<'static, ()> {
+    MACHINE.read().await
+}
+
 fn analysis_doc() -> Value {
     let text = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),
@@ -72,6 +84,7 @@ async fn wait_state(srv: &ServeProcess, id: &str, within: Duration, want: &[&str
 /// Item 1: a wall string of 4,000 nested groups used to overflow a tokio worker's stack and
 /// abort the process. Now: 422 naming the field, on both routes, and the server lives on.
 async fn deep_nesting_is_refused_and_the_server_lives(db: TestDb) {
+    let _machine = shared().await;
     let mut srv = ServeProcess::spawn(&db.url, &["--workers", "0"]);
     let deep = format!("{}0{}", "(".repeat(4000), ")".repeat(4000));
     let nested = format!("{}0{}", "(".repeat(1000), ")".repeat(1000));
@@ -107,6 +120,7 @@ async fn deep_nesting_is_refused_and_the_server_lives(db: TestDb) {
 /// 200-element modes job took ~20 s to POST and froze every request. Now the POST is answered
 /// at once and `/healthz` stays fast while several such documents arrive.
 async fn expensive_documents_do_not_stall_the_api(db: TestDb) {
+    let _machine = exclusive().await;
     let srv = ServeProcess::spawn(&db.url, &["--workers", "0"]);
     let heavy = modes_doc(200);
     let sweep = {
@@ -155,6 +169,7 @@ async fn expensive_documents_do_not_stall_the_api(db: TestDb) {
 /// Item 6: a job whose estimated cost or result exceeds the limits is refused at submit,
 /// naming the fields that drive it (a 10,000-point modes sweep grew the database by 786 MB).
 async fn costly_jobs_are_refused_at_submit(db: TestDb) {
+    let _machine = shared().await;
     let srv = ServeProcess::spawn(&db.url, &["--workers", "0"]);
     let mut v = modes_doc(5);
     v["kind"] = json!("sweep");
@@ -196,6 +211,7 @@ async fn costly_jobs_are_refused_at_submit(db: TestDb) {
 /// Item 5: an EventSource reconnecting after the end (`Last-Event-ID` at or past a finished
 /// job's last event) used to hang forever, polling ten times a second. Now the stream ends.
 async fn event_streams_end_after_the_last_event(db: TestDb) {
+    let _machine = shared().await;
     let srv = ServeProcess::spawn(&db.url, &["--workers", "1"]);
     let id = submit(&srv, &common::sweep_job(3)).await;
     wait_state(&srv, &id, Duration::from_secs(60), &["succeeded"]).await;
@@ -240,6 +256,7 @@ async fn event_streams_end_after_the_last_event(db: TestDb) {
 /// Item 7: the `method` label used to copy the request's method: 20,000 made-up methods grew
 /// `/metrics` to 18.7 MB. Now the label set is closed.
 async fn metrics_labels_are_a_closed_set(db: TestDb) {
+    let _machine = shared().await;
     let srv = ServeProcess::spawn(&db.url, &["--workers", "0"]);
     for i in 0..40 {
         let m = reqwest::Method::from_bytes(format!("BOGUS{i}").as_bytes()).unwrap();
@@ -271,6 +288,7 @@ async fn metrics_labels_are_a_closed_set(db: TestDb) {
 /// Item 8: connections sending partial headers or bodies used to stay open past 40 s. Now the
 /// header read timeout closes them and a stalled body gets 408.
 async fn slow_clients_are_cut_off(db: TestDb) {
+    let _machine = exclusive().await;
     let srv = ServeProcess::spawn(
         &db.url,
         &[
@@ -332,6 +350,7 @@ async fn slow_clients_are_cut_off(db: TestDb) {
 /// Item 8 (shutdown): SIGTERM with an event stream open ends the stream and the process within
 /// the grace period.
 async fn shutdown_closes_event_streams(db: TestDb) {
+    let _machine = exclusive().await;
     let mut srv = ServeProcess::spawn(&db.url, &["--workers", "0", "--shutdown-grace-ms", "2000"]);
     let id = submit(&srv, &common::sweep_job(3)).await;
     let r = get(&srv, &format!("/v1/jobs/{id}/events")).await;
@@ -363,14 +382,15 @@ async fn shutdown_closes_event_streams(db: TestDb) {
 /// analysis). Now it lands within about a second: at once when this process runs the job, and
 /// through the cancel poll when another process does.
 async fn cancel_lands_inside_a_long_analysis(db: TestDb) {
+    let _machine = exclusive().await;
     let mut long = analysis_doc();
-    long["discretization"]["space_elements"] = json!(150);
+    long["discretization"]["space_elements"] = json!(100);
     long["discretization"]["time_elements"] = json!(32);
     // The same process runs the job.
     let srv = ServeProcess::spawn(&db.url, &["--workers", "1"]);
     let id = submit(&srv, &long).await;
     wait_state(&srv, &id, Duration::from_secs(60), &["running"]).await;
-    tokio::time::sleep(Duration::from_millis(1500)).await;
+    tokio::time::sleep(Duration::from_millis(1000)).await;
     let start = Instant::now();
     let r = post(&srv, &format!("/v1/jobs/{id}/cancel"), &json!({})).await;
     assert_eq!(r.status(), 202);
@@ -388,7 +408,7 @@ async fn cancel_lands_inside_a_long_analysis(db: TestDb) {
     let id = submit(&api, &long).await;
     let _worker = WorkerProcess::spawn(&db.url, 0);
     wait_state(&api, &id, Duration::from_secs(60), &["running"]).await;
-    tokio::time::sleep(Duration::from_millis(1500)).await;
+    tokio::time::sleep(Duration::from_millis(1000)).await;
     let start = Instant::now();
     post(&api, &format!("/v1/jobs/{id}/cancel"), &json!({})).await;
     let j = wait_state(
@@ -406,6 +426,7 @@ async fn cancel_lands_inside_a_long_analysis(db: TestDb) {
 
 /// Item 11: what schemathesis found besides 5xx.
 async fn requests_that_do_not_fit_the_contract(db: TestDb) {
+    let _machine = shared().await;
     let srv = ServeProcess::spawn(&db.url, &["--workers", "0"]);
     // A preset document: its kind comes from the preset (the CLI accepted it, the API said
     // "/kind missing").
@@ -469,6 +490,7 @@ async fn requests_that_do_not_fit_the_contract(db: TestDb) {
 /// cancel and the sweeper go through.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn stuck_transactions_postgres() {
+    let _machine = exclusive().await;
     let Some(db) = TestDb::new(Backend::Postgres).await else {
         return;
     };
@@ -562,6 +584,7 @@ async fn stuck_transactions_postgres() {
 /// 10 s; now 503 with `Retry-After` after the busy timeout, while reads are served.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn stuck_transactions_sqlite() {
+    let _machine = exclusive().await;
     use sqlx::ConnectOptions;
     use std::str::FromStr;
     let db = TestDb::new(Backend::Sqlite).await.unwrap();

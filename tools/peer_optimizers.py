@@ -53,12 +53,32 @@ Usage:
   peer_optimizers.py JOB.json [--starts "a,b,c;d,e,f"] [--random N --seed S]
                      [--methods slsqp,cobyla] [--maxiter 100] [--cobyla-maxiter 1000]
                      [--binary /tmp/rotoropt-bin] [--json OUT.json] [--project]
-                     [--scale-objective]
+                     [--scale-objective] [--project-each-start [--project-method M]
+                     [--keep-max-cycles]]
+  peer_optimizers.py --tabulate A.json [B.json ...] [--peers slsqp/scaled,cobyla]
+                     [--table OUT.md]
 
 --scale-objective optimizes J/|J(start)| (J is ~1e-3 with gradients ~1e-5 per degree, so
 SLSQP's absolute ftol and unit initial Hessian see a nearly flat objective); the KKT check is
 always of the unscaled problem.  --project also runs the project's own optimizer on JOB.json (`BINARY run JOB.json`) and adds
-its optimum, with the same KKT check, as a row "project".  Needs only numpy and scipy.
+its optimum, with the same KKT check, as a row "project".
+
+--project-each-start runs the project's own optimizer from every start: a copy of JOB.json
+with blade.spar.design_variables = the start (variables in name order), optimizer.method = M
+when --project-method M is given, and optimizer.max_cycles deleted unless --keep-max-cycles
+(the example files set 15, meant for the paper's method; SQP's default is 60 iterations), run
+as `BINARY run FILE` (result JSON on stdout).  A row "project-<result method>" per start keeps
+optimum.design, J = optimum.analysis.objective, max g (this script's constraint function on
+the optimum analysis, no extra run), the result's status, optimum.kkt.relative_residual (the
+project's, relative to its objective scale J(start)), analyses = sum of starts[*].evaluations,
+the wall time, and this script's own KKT check (one more analysis).  The project folds
+balanced ply angles (+theta/-theta pairs in every wall) to [0, 90]; J is exactly even in them,
+so compare J, not designs.
+
+--tabulate merges the --json files of earlier runs and prints, per (job, start), the project's
+row beside the peers (--peers, labels as in the method column), with "project vs best peer" =
+J_project / min(J_peers) - 1 and PASS when max g <= 1e-6 and that is <= +0.2 %, plus a
+summary (passes, worst, median); --table writes it to a file too.  Needs only numpy and scipy.
 """
 
 import argparse
@@ -319,13 +339,157 @@ def run_project(prob, job_path, binary):
                                                               "objective": r["optimum"]["analysis"]["objective"]}
 
 
+def run_project_from(prob, job, x0, binary, method, keep_max_cycles, workdir):
+    """The project's optimizer from the start x0 (see --project-each-start)."""
+    doc = copy.deepcopy(job)
+    doc["blade"]["spar"]["design_variables"] = {n: float(v) for n, v in zip(prob.names, x0)}
+    opt = doc.setdefault("optimizer", {})
+    if method:
+        opt["method"] = method
+    if not keep_max_cycles:
+        opt.pop("max_cycles", None)
+    fd, path = tempfile.mkstemp(suffix=".json", dir=workdir)
+    with os.fdopen(fd, "w") as f:
+        json.dump(doc, f)
+    t = time.time()
+    try:
+        p = subprocess.run([binary, "run", path], capture_output=True, text=True)
+    finally:
+        os.unlink(path)
+    wall = time.time() - t
+    row = {"method": "project-" + (method or "default"), "start": list(map(float, x0)),
+           "wall_s": wall, "success": False, "optimizer": opt}
+    if p.returncode != 0:
+        row["message"] = f"exit {p.returncode}: {(p.stdout.strip() or p.stderr.strip())[-400:]}"
+        return row
+    r = json.loads(p.stdout)
+    row["method"] = "project-" + str(r.get("method") or method or "default")
+    o = r["optimum"]
+    x = np.array([float(o["design"][n]) for n in prob.names])
+    J, g = prob._values(o["analysis"])
+    row.update(success=True, status=r.get("status"), message=f"{r.get('status')}: {r.get('message', '')}",
+               optimum=dict(zip(prob.names, x.tolist())), J=float(o["analysis"]["objective"]),
+               J_recomputed=J, max_g=float(np.max(g)), g=dict(zip(prob.gnames, g.tolist())),
+               project_kkt=o.get("kkt"),
+               kkt_rel_project=(o.get("kkt") or {}).get("relative_residual"),
+               analyses=sum(int(st.get("evaluations") or 0) for st in r.get("starts", [])),
+               iterations=sum(int(st.get("iterations") or 0) for st in r.get("starts", [])),
+               symmetric_variables=r.get("symmetric_variables"),
+               starts_summary=[{k: st.get(k) for k in ("initial_design", "design", "objective",
+                                                       "max_constraint", "termination", "message",
+                                                       "evaluations", "iterations")}
+                               for st in r.get("starts", [])])
+    prob.reset_counters()
+    row["kkt"] = prob.kkt(x)
+    return row
+
+
+def _sig(v, n=6):
+    return "-" if v is None else f"{v:.{n}g}"
+
+
+def _e(v):
+    return "-" if v is None else f"{v:.1e}"
+
+
+def tabulate(files, peers, out=None):
+    """Comparison table of --project-each-start rows against the peers, per (job, start)."""
+    groups = {}  # (job, start key) -> {method: row}
+    order = []
+    for fn in files:
+        with open(fn) as f:
+            d = json.load(f)
+        study = os.path.splitext(os.path.basename(d["job"]))[0].replace("optimization_", "")
+        for r in d["results"]:
+            key = (study, tuple(round(v, 6) for v in r["start"]))
+            if key not in groups:
+                groups[key] = {}
+                order.append(key)
+            groups[key].setdefault(r["method"], r)
+    projects = sorted({m for g in groups.values() for m in g if m.startswith("project-")},
+                      key=lambda m: (m != "project-sqp", m))
+    cols = projects + peers
+    lines = []
+    head = ["study", "start"]
+    for m in cols:
+        head += [f"{m} J", "max g", "KKT rel", "an.", "s"] + (["status"] if m.startswith("project-") else [])
+    hdr2 = []
+    for m in projects:
+        hdr2 += [f"{m} vs best peer", "pass"]
+    lines.append("| " + " | ".join(head + hdr2) + " |")
+    lines.append("|" + "---|" * (len(head) + len(hdr2)))
+    stats = {m: [] for m in projects}  # (key, rel % or None, feasible, pass)
+    for key in order:
+        g = groups[key]
+        if not any(m in g for m in projects):
+            continue
+        cells = [key[0], fmt(key[1]).replace(".000", "")]
+        for m in cols:
+            r = g.get(m)
+            if r is None:
+                cells += ["-"] * (6 if m.startswith("project-") else 5)
+                continue
+            if "J" not in r:
+                cells += [f"failed: {r.get('message', '')[:40]}"] + ["-"] * (5 if m.startswith("project-") else 4)
+                continue
+            kr = r.get("kkt_rel_project") if m.startswith("project-") else (r.get("kkt") or {}).get("relative")
+            cells += [_sig(r["J"]), f"{r['max_g']:.1e}", _e(kr), str(r.get("analyses", "-")),
+                      f"{r['wall_s']:.1f}"]
+            if m.startswith("project-"):
+                cells.append(str(r.get("status", "-")))
+        best = [g[m]["J"] for m in peers if m in g and "J" in g[m] and g[m]["max_g"] <= 1e-6]
+        for m in projects:
+            r = g.get(m)
+            if not best:
+                cells += ["no feasible peer", "-"]
+                continue
+            if r is None or "J" not in r:
+                cells += ["-", "FAIL"]
+                stats[m].append((key, None, False, False))
+                continue
+            rel = (r["J"] / min(best) - 1.0) * 100.0
+            feas = r["max_g"] <= 1e-6
+            ok = feas and rel <= 0.2
+            cells += [f"{rel:+.3f} %", "PASS" if ok else ("FAIL (infeasible)" if not feas else "FAIL")]
+            stats[m].append((key, rel, feas, ok))
+        lines.append("| " + " | ".join(cells) + " |")
+    lines.append("")
+    lines.append("Best peer = the lower J of the feasible (max g <= 1e-6) rows of " + ", ".join(peers)
+                 + ". KKT rel: project's optimum.kkt.relative_residual (inf-norm residual / J(start), "
+                 "active set g >= -1e-3); peers': this script's NNLS 2-norm residual / |J(opt)|, per "
+                 "degree, active set g >= -1e-4. an. = analyses (project: sum of starts[*].evaluations).")
+    for m in projects:
+        st = stats[m]
+        if not st:
+            continue
+        n_pass = sum(1 for s_ in st if s_[3])
+        infeas = [s_ for s_ in st if s_[1] is None or not s_[2]]
+        feas = [s_ for s_ in st if s_[1] is not None and s_[2]]
+        rels = [s_[1] for s_ in st if s_[1] is not None]
+        med = float(np.median(rels)) if rels else float("nan")
+        line = f"Summary {m}: {n_pass}/{len(st)} starts pass"
+        if feas:
+            w = max(feas, key=lambda s_: s_[1])
+            line += f"; worst feasible {w[1]:+.3f} % ({w[0][0]} from {fmt(w[0][1])})"
+        if infeas:
+            line += f"; {len(infeas)} infeasible or failed (" + "; ".join(
+                f"{s_[0][0]} from {fmt(s_[0][1])}" for s_ in infeas) + ")"
+        line += f"; median {med:+.3f} % over {len(rels)} starts with a result."
+        lines.append(line)
+    text = "\n".join(lines) + "\n"
+    print(text)
+    if out:
+        with open(out, "w") as f:
+            f.write(text)
+
+
 def fmt(x):
     return "(" + ", ".join(f"{v:.3f}" for v in x) + ")"
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("job")
+    ap.add_argument("job", nargs="?")
     ap.add_argument("--starts", help='semicolon-separated designs, e.g. "15,30,15;12,22,7"')
     ap.add_argument("--random", type=int, default=0, help="number of uniform random starts in the box")
     ap.add_argument("--seed", type=int, default=0)
@@ -337,7 +501,21 @@ def main():
     ap.add_argument("--project", action="store_true", help="also run the project's optimizer")
     ap.add_argument("--scale-objective", action="store_true",
                     help="optimize J/|J(start)| instead of J (not a scipy default; off by default)")
+    ap.add_argument("--project-each-start", action="store_true",
+                    help="run the project's optimizer from every start as well")
+    ap.add_argument("--project-method", help="optimizer.method for --project-each-start")
+    ap.add_argument("--keep-max-cycles", action="store_true",
+                    help="keep the job's optimizer.max_cycles for --project-each-start")
+    ap.add_argument("--tabulate", nargs="+", metavar="JSON",
+                    help="print the project-vs-peers table of earlier --json files and exit")
+    ap.add_argument("--peers", default="slsqp/scaled,cobyla", help="peer rows for --tabulate")
+    ap.add_argument("--table", help="--tabulate: also write the table here")
     a = ap.parse_args()
+    if a.tabulate:
+        tabulate(a.tabulate, [m.strip() for m in a.peers.split(",") if m.strip()], a.table)
+        return
+    if not a.job:
+        ap.error("JOB.json is required")
 
     with open(a.job) as f:
         job = json.load(f)
@@ -369,6 +547,15 @@ def main():
                        analyses=info["evaluations"] or None)
         rows.append(row)
         print(f"project: {msg}", file=sys.stderr)
+
+    if a.project_each_start:
+        for x0 in starts:
+            row = run_project_from(prob, job, x0, a.binary, a.project_method, a.keep_max_cycles,
+                                   workdir)
+            rows.append(row)
+            print(f"{row['method']} from {fmt(x0)}: {row['message']} (J={row.get('J')}, "
+                  f"max g={row.get('max_g')}, analyses={row.get('analyses')}, "
+                  f"{row['wall_s']:.1f} s)", file=sys.stderr)
 
     for method in [m.strip().lower() for m in a.methods.split(",") if m.strip()]:
         for x0 in starts:

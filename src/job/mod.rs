@@ -7,8 +7,9 @@
 //!
 //! Resuming: every [`JobObserver::on_iteration`] call carries the state needed to continue after
 //! that iteration. A worker that takes over a job whose earlier worker died passes the last saved
-//! `(iteration, state)` as [`ResumeFrom`], and the runner continues with iteration + 1, so the
-//! stored history has no gap and no duplicate.
+//! `(iteration, state)` as [`ResumeFrom`] with the records stored before it, and the runner
+//! continues with iteration + 1, so the stored history has no gap and no duplicate and the
+//! result is the uninterrupted run's.
 
 pub mod cost;
 pub mod modes;
@@ -25,6 +26,10 @@ use serde_json::{json, Value};
 pub struct ResumeFrom {
     pub iteration: u64,
     pub state: Value,
+    /// Every record stored so far, in order: a resumed job's result holds the whole history,
+    /// as an uninterrupted run's does.
+    #[serde(default)]
+    pub history: Vec<Value>,
 }
 
 /// Why an observer refused a record (e.g. the lease was lost): the runner stops at once.

@@ -16,6 +16,10 @@
 //!   g, move limits Δ_i = 15°·0.9^(i−1), MFD on the approximate problem, the acceptance rule
 //!   and the stop rule.
 //! * [`constraints`]: the normalized constraint forms of §10.2 with derivatives.
+//! * [`sqp`]: trust-region SQP (Fletcher's Sℓ1QP) with a damped-BFGS Lagrangian Hessian, its
+//!   QP subproblems solved by Clarabel ([`qp`]); the paper's move limits are its trust region.
+//! * [`kkt`]: the Kuhn–Tucker conditions of the true problem, checked with NNLS multipliers at
+//!   termination: a run says `converged` only when they hold.
 //! * [`record`], [`observer`], [`termination`]: one [`IterationRecord`] per cycle, an observer
 //!   that receives it with the resumable [`OptimizerState`], a cancel flag, and termination
 //!   reasons as values.
@@ -26,22 +30,27 @@
 
 pub mod constraints;
 pub mod direction;
+pub mod kkt;
 pub mod line_search;
 pub mod mfd;
 pub mod move_limits;
 pub mod nnls;
 pub mod observer;
 pub mod problem;
+pub mod qp;
 pub mod record;
 pub mod sao;
+pub mod sqp;
 pub mod termination;
 
+pub use kkt::{KktReport, KktSettings};
 pub use mfd::{minimize as mfd_minimize, MfdInfo, MfdIteration, MfdResult, MfdSettings};
 pub use move_limits::move_limit;
 pub use observer::{NoObserver, Observer, ObserverStop, OptimizerState};
 pub use problem::{Counted, DesignSpace, Evaluation, Problem, ProblemError};
 pub use record::IterationRecord;
 pub use sao::{resume, run, RunOptions, SaoResult, SaoSettings};
+pub use sqp::{SqpResult, SqpSettings, SqpState};
 pub use termination::Termination;
 
 /// Everything that can stop the optimizer with an error (as opposed to a [`Termination`]).

@@ -18,38 +18,28 @@ pub struct ObserverStop {
     pub reason: String,
 }
 
-/// Receives every cycle. Implemented by the service (database writes, events) and the CLI.
-pub trait Observer {
-    fn on_iteration(
-        &mut self,
-        record: &IterationRecord,
-        state: &OptimizerState,
-    ) -> Result<(), ObserverStop>;
+/// Receives every iteration with the method's resumable state `S` ([`OptimizerState`] for the
+/// paper's SAO, [`super::sqp::SqpState`] for SQP). Implemented by the job layer (storage,
+/// events) and by tests.
+pub trait Observer<S = OptimizerState> {
+    fn on_iteration(&mut self, record: &IterationRecord, state: &S) -> Result<(), ObserverStop>;
 }
 
 /// An observer that does nothing.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct NoObserver;
 
-impl Observer for NoObserver {
-    fn on_iteration(
-        &mut self,
-        _: &IterationRecord,
-        _: &OptimizerState,
-    ) -> Result<(), ObserverStop> {
+impl<S> Observer<S> for NoObserver {
+    fn on_iteration(&mut self, _: &IterationRecord, _: &S) -> Result<(), ObserverStop> {
         Ok(())
     }
 }
 
-impl<F> Observer for F
+impl<S, F> Observer<S> for F
 where
-    F: FnMut(&IterationRecord, &OptimizerState) -> Result<(), ObserverStop>,
+    F: FnMut(&IterationRecord, &S) -> Result<(), ObserverStop>,
 {
-    fn on_iteration(
-        &mut self,
-        r: &IterationRecord,
-        s: &OptimizerState,
-    ) -> Result<(), ObserverStop> {
+    fn on_iteration(&mut self, r: &IterationRecord, s: &S) -> Result<(), ObserverStop> {
         self(r, s)
     }
 }
@@ -72,4 +62,7 @@ pub struct OptimizerState {
     pub evaluations: u64,
     /// Set once the run has ended; resuming a finished state returns at once.
     pub finished: Option<Termination>,
+    /// Why it ended (with `finished`).
+    #[serde(default)]
+    pub message: Option<String>,
 }

@@ -20,6 +20,7 @@ pub enum RecordStatus {
     /// More cycles follow.
     Running,
     Converged,
+    Stalled,
     IterationLimit,
     Infeasible,
     Cancelled,
@@ -29,6 +30,7 @@ impl From<Termination> for RecordStatus {
     fn from(t: Termination) -> Self {
         match t {
             Termination::Converged => RecordStatus::Converged,
+            Termination::Stalled => RecordStatus::Stalled,
             Termination::IterationLimit => RecordStatus::IterationLimit,
             Termination::Infeasible => RecordStatus::Infeasible,
             Termination::Cancelled => RecordStatus::Cancelled,
@@ -84,4 +86,14 @@ pub struct IterationRecord {
     /// Elapsed seconds from the caller's clock, when one was supplied.
     pub wall_time_s: Option<f64>,
     pub status: RecordStatus,
+    /// The Kuhn–Tucker check of the true problem at the design ([`super::kkt`]): on every SQP
+    /// record, on the last record of the paper's method.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kkt: Option<super::kkt::KktReport>,
+    /// The start this record belongs to, in a multi-start run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start: Option<usize>,
+    /// Why the trial point of this iteration could not be evaluated (it was rejected).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub evaluation_error: Option<String>,
 }

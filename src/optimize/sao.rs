@@ -17,6 +17,7 @@
 //! [`OptimizerState`] that [`resume`] continues from; a cancel flag is checked before every
 //! cycle.
 
+use super::kkt::{self, KktSettings};
 use super::mfd::{minimize, MfdSettings};
 use super::move_limits::{move_limit, move_limit_box};
 use super::observer::{Observer, OptimizerState};
@@ -197,6 +198,7 @@ pub fn run<P: Problem>(
         small_changes: 0,
         evaluations: prob.evaluations,
         finished: None,
+        message: None,
     };
     let record = make_record(
         &state,
@@ -241,7 +243,11 @@ pub fn resume<P: Problem>(
     }
     state.evaluation.validate(n)?;
     if let Some(t) = state.finished {
-        return Ok(finish(state, vec![], t, "already finished".into()));
+        let message = state
+            .message
+            .clone()
+            .unwrap_or_else(|| "already finished".into());
+        return Ok(finish(state, vec![], t, message));
     }
     cycles(problem, state, options)
 }
@@ -372,11 +378,37 @@ fn cycles<P: Problem>(
                 };
             }
         }
+        // "Converged" by the paper's rules is checked against the Kuhn–Tucker conditions of the
+        // true problem: a stop where they fail is reported as `stalled`.
+        let mut message = message;
+        let mut term = term;
+        let mut report = None;
+        if term.is_some() {
+            let r = kkt::check(
+                &state.evaluation,
+                &state.x,
+                &state.space,
+                state.evaluation.objective,
+                &KktSettings {
+                    feasibility_tolerance: tol,
+                    ..KktSettings::default()
+                },
+            );
+            if term == Some(Termination::Converged) && !r.satisfied {
+                term = Some(Termination::Stalled);
+                message = format!(
+                    "{message}; but the Kuhn–Tucker conditions of the true problem do not hold (residual {:.2e} per unit, tolerance {:.0e})",
+                    r.relative_residual, r.tolerance
+                );
+            }
+            report = Some(r);
+        }
         if let Some(t) = term {
             state.finished = Some(t);
+            state.message = Some(message.clone());
         }
         let status = term.map_or(RecordStatus::Running, RecordStatus::from);
-        let record = make_record(
+        let mut record = make_record(
             &state,
             last_box.as_ref().map(|(b, d)| (b, *d)),
             &step,
@@ -386,6 +418,7 @@ fn cycles<P: Problem>(
             status,
             options.clock,
         );
+        record.kkt = report;
         let observed = options.observer.on_iteration(&record, &state);
         records.push(record);
         if let Err(stop) = observed {
@@ -494,5 +527,8 @@ fn make_record(
         evaluations: state.evaluations,
         wall_time_s: clock.map(|c| c()),
         status,
+        kkt: None,
+        start: None,
+        evaluation_error: None,
     }
 }

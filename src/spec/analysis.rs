@@ -27,10 +27,16 @@ use crate::trim::Vehicle;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
-/// Default number of time elements, set by the hub-load convergence study of PHYSICS.md T5.3
-/// (tests/analysis_convergence.rs): the paper's N_t = 4 is off by 71 % in F_z4, N_t = 8 by 1.2 %,
-/// N_t = 12 by 0.06 % against N_t = 16. Run the paper's value with `time_elements: 4`.
-pub const DEFAULT_TIME_ELEMENTS: usize = 12;
+/// Default number of time elements. The hub-load convergence study of PHYSICS.md T5.3
+/// (tests/analysis_convergence.rs) finds the paper's N_t = 4 off by 71 % in F_z4, N_t = 8 by
+/// 1.2 %, N_t = 12 by 0.06 % against N_t = 16 at the paper's design. But N_t = 12 has a
+/// spurious eigenvalue of the periodic mesh at 25.9/rev, where the axial mode 1A of the trim
+/// basis sits for some layups: near it the 4/rev hub loads get a false resonance, narrow spikes
+/// of J (+2.9 % within 0.1° of θ₁ = 28.10° on the uncoupled layup) and failed cold trims
+/// (docs/forward_flight.md, "A false resonance of the time mesh"). N_t = 16 has no such
+/// eigenvalue between 22.6 and 33/rev and costs the same. Run the paper's value with
+/// `time_elements: 4`.
+pub const DEFAULT_TIME_ELEMENTS: usize = 16;
 
 /// Largest number of time elements accepted (cost grows linearly; 32 is far past convergence).
 pub const MAX_TIME_ELEMENTS: usize = 32;

@@ -32,6 +32,9 @@ pub struct TrimSettings {
     /// response chord step per trim step, [`super::coupled`]) or `nested` (a converged response
     /// at every trim evaluation, this module). Both solve the same equations.
     pub method: TrimMethod,
+    /// When the trim fails, try the other scheme and then the coupled one damped (relaxation
+    /// 0.5, no coarse phase) from a cold start before the analysis fails (default true).
+    pub fallback: bool,
 }
 
 /// The trim iteration scheme ([`TrimSettings::method`]).
@@ -41,6 +44,15 @@ pub enum TrimMethod {
     #[default]
     Coupled,
     Nested,
+}
+
+impl TrimMethod {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            TrimMethod::Coupled => "coupled",
+            TrimMethod::Nested => "nested",
+        }
+    }
 }
 
 impl Default for TrimSettings {
@@ -53,6 +65,7 @@ impl Default for TrimSettings {
             full_newton: false,
             coarse_residual_above: Some(1e-3),
             method: TrimMethod::Coupled,
+            fallback: true,
         }
     }
 }

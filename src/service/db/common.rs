@@ -334,6 +334,16 @@ macro_rules! store_methods {
             .bind(now)
             .execute(&mut *tx)
             .await?;
+            // Only the last iteration's resume state is ever read: the earlier ones (an
+            // optimization's carries its warm trim, tens of kB) are cleared as the next arrives.
+            sqlx::query(
+                "UPDATE job_iterations SET resume_state = 'null' \
+                 WHERE job_id = $1 AND iteration < $2 AND resume_state <> 'null'",
+            )
+            .bind(id)
+            .bind(iteration)
+            .execute(&mut *tx)
+            .await?;
             let data = format!("{{\"iteration\":{iteration},\"record\":{record}}}");
             insert_event(&mut *tx, id, "iteration", &data, now).await?;
             tx.commit().await?;

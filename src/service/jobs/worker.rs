@@ -141,11 +141,8 @@ async fn run_claimed(
         })
     };
 
-    let resume = match ctx.store.last_iteration(&job.id).await {
-        Ok(r) => r.map(|(iteration, state)| ResumeFrom {
-            iteration: iteration as u64,
-            state,
-        }),
+    let resume = match load_resume(&ctx.store, &job.id).await {
+        Ok(r) => r,
         Err(e) => {
             tracing::error!(error = %e, "could not read resume state; releasing the job");
             hb.abort();
@@ -259,6 +256,27 @@ async fn run_claimed(
         Ok(false) => tracing::warn!("outcome not stored: the lease was no longer ours"),
         Err(e) => tracing::error!(error = %e, "storing the outcome failed"),
     }
+}
+
+/// The last stored iteration's resume state with every record stored before it.
+async fn load_resume(
+    store: &Store,
+    id: &str,
+) -> Result<Option<ResumeFrom>, crate::service::db::DbError> {
+    let Some((iteration, state)) = store.last_iteration(id).await? else {
+        return Ok(None);
+    };
+    let history = store
+        .list_iterations(id, None, iteration + 1)
+        .await?
+        .into_iter()
+        .map(|r| r.record)
+        .collect();
+    Ok(Some(ResumeFrom {
+        iteration: iteration as u64,
+        state,
+        history,
+    }))
 }
 
 fn panic_message(p: &Box<dyn std::any::Any + Send>) -> String {
