@@ -15,9 +15,11 @@
 //!   stability), the alternative the exact gradient replaces, measured in the same run.
 //! - `trimmed_response_cost/ntN_modesM`: the cost table over N_t = 2, 4, 8 and 5, 8, 12 modes.
 //! - `optimization/uncoupled_study`: the complete `optimization` job of
-//!   examples/optimization_uncoupled.json (target ≤ 2 s).
-//! - `optimization/uncoupled_study_finite_difference`: the same job with
-//!   `"gradients": "finite_difference"`, the paper's comparison for the complete optimization.
+//!   examples/optimization_uncoupled.json with the default method (SQP, 9 starts).
+//! - `optimization/uncoupled_study_one_start` / `_one_start_finite_difference`: SQP from the
+//!   paper's start only, with exact gradients and with `"gradients": "finite_difference"` (the
+//!   paper's measure of what exact sensitivities save for a complete optimization).
+//! - `optimization/uncoupled_study_paper`: the paper's SAO (`"method": "paper"`).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use rotoropt::analysis::{
@@ -150,23 +152,31 @@ fn bench(c: &mut Criterion) {
 
     let study: Value =
         serde_json::from_str(include_str!("../examples/optimization_uncoupled.json")).unwrap();
+    let with = |optimizer: Value| {
+        let mut d = study.clone();
+        for (k, v) in optimizer.as_object().unwrap() {
+            d["optimizer"][k] = v.clone();
+        }
+        d
+    };
+    let runs = [
+        ("uncoupled_study", study.clone()),
+        ("uncoupled_study_one_start", with(json!({"starts": 1}))),
+        (
+            "uncoupled_study_one_start_finite_difference",
+            with(json!({"starts": 1, "gradients": "finite_difference"})),
+        ),
+        ("uncoupled_study_paper", with(json!({"method": "paper"}))),
+    ];
     let mut g = c.benchmark_group("optimization");
     g.sample_size(10);
-    g.bench_function("uncoupled_study", |b| {
-        b.iter(|| {
-            rotoropt::job::run(black_box(&study), None, &mut rotoropt::job::NullObserver).unwrap()
-        })
-    });
-    // The same study with central-difference gradients: the paper's measure of what exact
-    // sensitivities save (Lim & Chopra's 80 % less CPU time for the complete optimization).
-    let mut study_fd = study.clone();
-    study_fd["optimizer"]["gradients"] = json!("finite_difference");
-    g.bench_function("uncoupled_study_finite_difference", |b| {
-        b.iter(|| {
-            rotoropt::job::run(black_box(&study_fd), None, &mut rotoropt::job::NullObserver)
-                .unwrap()
-        })
-    });
+    for (name, doc) in &runs {
+        g.bench_function(*name, |b| {
+            b.iter(|| {
+                rotoropt::job::run(black_box(doc), None, &mut rotoropt::job::NullObserver).unwrap()
+            })
+        });
+    }
     g.finish();
 }
 

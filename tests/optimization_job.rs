@@ -283,3 +283,22 @@ fn j_is_even_in_a_balanced_angle() {
         assert!((other - j).abs() <= 1e-12 * j, "{other} against {j}");
     }
 }
+
+/// The uncoupled study from the paper's start (15°, 30°, 15°) with the default method and
+/// discretization, one start: it used to stop at J = 1.70146e-3 (−50 %) reporting `converged`
+/// where the Kuhn–Tucker conditions did not hold (∂J/∂θ₁ = 8.7e-6 per degree, no constraint
+/// active). Now it must go on to a Kuhn–Tucker point below 1.6e-3 (scipy's COBYLA from the same
+/// start: 1.55487e-3 at (90°, 90°, 12.4°), tools/peer_optimizers.py), feasible to 1e-6.
+#[test]
+fn the_uncoupled_study_no_longer_stops_short() {
+    let mut d: Value =
+        serde_json::from_str(include_str!("../examples/optimization_uncoupled.json")).unwrap();
+    d["optimizer"]["starts"] = json!(1);
+    let r = job::run(&d, None, &mut Killable::default()).unwrap();
+    assert_eq!(r["status"], "converged", "{}", r["message"]);
+    let kkt = &r["optimum"]["kkt"];
+    assert!(kkt["satisfied"].as_bool().unwrap(), "{kkt}");
+    let j = r["optimum"]["analysis"]["objective"].as_f64().unwrap();
+    assert!(j < 1.6e-3, "J = {j}");
+    assert!(r["starts"][0]["max_constraint"].as_f64().unwrap() <= 1e-6);
+}
