@@ -14,8 +14,10 @@ RUN apt-get update \
 COPY --from=build /src/target/release/rotoropt /usr/local/bin/rotoropt
 USER rotoropt
 WORKDIR /data
+# Reachable from the network: keys are required (create one first, see README.md).
 ENV ROTOROPT_BIND=0.0.0.0:8080 \
     ROTOROPT_DATABASE_URL=sqlite:///data/rotoropt.db \
+    ROTOROPT_AUTH=required \
     ROTOROPT_LOG=info
 EXPOSE 8080
 ENTRYPOINT ["rotoropt"]

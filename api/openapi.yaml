@@ -15,6 +15,9 @@ info:
     request must accept the route's media type (406), a stalled body gets 408, a busy store or a
     request past the request timeout gets 503 with `Retry-After`, and a job whose estimated CPU
     time or result size exceeds the configured limits gets 422 naming the fields that drive it.
+security:
+  - apiKey: []
+  - {}
 paths:
   /v1/jobs:
     post:
@@ -47,6 +50,7 @@ paths:
             ListIterations: { operationId: listIterations, parameters: { id: "$response.body#/id" } }
             JobEvents: { operationId: jobEvents, parameters: { id: "$response.body#/id" } }
             CancelJob: { operationId: cancelJob, parameters: { id: "$response.body#/id" } }
+            DeleteJob: { operationId: deleteJob, parameters: { id: "$response.body#/id" } }
         "400": { $ref: "#/components/responses/Problem" }
         "409": { $ref: "#/components/responses/Problem" }
         "413": { $ref: "#/components/responses/Problem" }
@@ -56,6 +60,8 @@ paths:
         "406": { $ref: "#/components/responses/Problem" }
         "414": { $ref: "#/components/responses/Problem" }
         "503": { $ref: "#/components/responses/Busy" }
+        "401": { $ref: "#/components/responses/Unauthorized" }
+        "429": { $ref: "#/components/responses/TooManyRequests" }
     get:
       operationId: listJobs
       summary: List jobs, newest first, with cursor pagination
@@ -63,6 +69,7 @@ paths:
         - { name: state, in: query, schema: { $ref: "#/components/schemas/JobState" } }
         - { name: kind, in: query, schema: { type: string, enum: [section, sweep, modes, analysis, optimization] } }
         - { name: cursor, in: query, description: "next_cursor of the previous page", schema: { type: string } }
+        - { name: tenant, in: query, description: "admin keys only: one tenant's jobs", schema: { type: string } }
         - { name: limit, in: query, schema: { type: integer, minimum: 1, maximum: 500, default: 50 } }
       responses:
         "200":
@@ -79,6 +86,8 @@ paths:
         "406": { $ref: "#/components/responses/Problem" }
         "414": { $ref: "#/components/responses/Problem" }
         "503": { $ref: "#/components/responses/Busy" }
+        "401": { $ref: "#/components/responses/Unauthorized" }
+        "429": { $ref: "#/components/responses/TooManyRequests" }
   /v1/jobs/{id}:
     get:
       operationId: getJob
@@ -93,6 +102,21 @@ paths:
         "404": { $ref: "#/components/responses/Problem" }
         "406": { $ref: "#/components/responses/Problem" }
         "414": { $ref: "#/components/responses/Problem" }
+        "503": { $ref: "#/components/responses/Busy" }
+        "401": { $ref: "#/components/responses/Unauthorized" }
+        "429": { $ref: "#/components/responses/TooManyRequests" }
+    delete:
+      operationId: deleteJob
+      summary: Delete a finished job with its iterations and events (its audit entries stay)
+      parameters: [{ $ref: "#/components/parameters/JobId" }]
+      responses:
+        "204": { description: Deleted }
+        "401": { $ref: "#/components/responses/Unauthorized" }
+        "404": { $ref: "#/components/responses/Problem" }
+        "406": { $ref: "#/components/responses/Problem" }
+        "409": { $ref: "#/components/responses/Problem" }
+        "414": { $ref: "#/components/responses/Problem" }
+        "429": { $ref: "#/components/responses/TooManyRequests" }
         "503": { $ref: "#/components/responses/Busy" }
   /v1/jobs/{id}/iterations:
     get:
@@ -133,6 +157,8 @@ paths:
         "406": { $ref: "#/components/responses/Problem" }
         "414": { $ref: "#/components/responses/Problem" }
         "503": { $ref: "#/components/responses/Busy" }
+        "401": { $ref: "#/components/responses/Unauthorized" }
+        "429": { $ref: "#/components/responses/TooManyRequests" }
   /v1/jobs/{id}/events:
     get:
       operationId: jobEvents
@@ -165,6 +191,8 @@ paths:
         "406": { $ref: "#/components/responses/Problem" }
         "414": { $ref: "#/components/responses/Problem" }
         "503": { $ref: "#/components/responses/Busy" }
+        "401": { $ref: "#/components/responses/Unauthorized" }
+        "429": { $ref: "#/components/responses/TooManyRequests" }
   /v1/jobs/{id}/cancel:
     post:
       operationId: cancelJob
@@ -183,6 +211,8 @@ paths:
         "406": { $ref: "#/components/responses/Problem" }
         "414": { $ref: "#/components/responses/Problem" }
         "503": { $ref: "#/components/responses/Busy" }
+        "401": { $ref: "#/components/responses/Unauthorized" }
+        "429": { $ref: "#/components/responses/TooManyRequests" }
   /v1/presets:
     get:
       operationId: listPresets
@@ -205,6 +235,8 @@ paths:
         "406": { $ref: "#/components/responses/Problem" }
         "414": { $ref: "#/components/responses/Problem" }
         "503": { $ref: "#/components/responses/Busy" }
+        "401": { $ref: "#/components/responses/Unauthorized" }
+        "429": { $ref: "#/components/responses/TooManyRequests" }
   /v1/presets/{name}:
     get:
       operationId: getPreset
@@ -221,6 +253,8 @@ paths:
         "406": { $ref: "#/components/responses/Problem" }
         "414": { $ref: "#/components/responses/Problem" }
         "503": { $ref: "#/components/responses/Busy" }
+        "401": { $ref: "#/components/responses/Unauthorized" }
+        "429": { $ref: "#/components/responses/TooManyRequests" }
   /v1/sections/evaluate:
     post:
       operationId: evaluateSection
@@ -246,6 +280,8 @@ paths:
         "406": { $ref: "#/components/responses/Problem" }
         "414": { $ref: "#/components/responses/Problem" }
         "503": { $ref: "#/components/responses/Busy" }
+        "401": { $ref: "#/components/responses/Unauthorized" }
+        "429": { $ref: "#/components/responses/TooManyRequests" }
   /healthz:
     get:
       operationId: healthz
@@ -290,6 +326,9 @@ paths:
         "406": { $ref: "#/components/responses/Problem" }
         "414": { $ref: "#/components/responses/Problem" }
         "503": { $ref: "#/components/responses/Busy" }
+        "401": { $ref: "#/components/responses/Unauthorized" }
+        "403": { $ref: "#/components/responses/Problem" }
+        "429": { $ref: "#/components/responses/TooManyRequests" }
   /openapi.json:
     get:
       operationId: openapi
@@ -310,7 +349,26 @@ components:
       in: path
       required: true
       schema: { type: string, format: uuid }
+  securitySchemes:
+    apiKey:
+      type: http
+      scheme: bearer
+      description: "`rotoropt keys create --tenant NAME` prints a key `rk_<id>_<secret>`; send `Authorization: Bearer <key>`. Required off a loopback bind or once any key exists (`serve --auth`)."
   responses:
+    Unauthorized:
+      description: No valid API key
+      headers:
+        WWW-Authenticate: { schema: { type: string } }
+      content:
+        application/problem+json:
+          schema: { $ref: "#/components/schemas/Problem" }
+    TooManyRequests:
+      description: A quota or the per-key rate limit; retry after `Retry-After` seconds
+      headers:
+        Retry-After: { schema: { type: integer }, description: seconds }
+      content:
+        application/problem+json:
+          schema: { $ref: "#/components/schemas/Problem" }
     Problem:
       description: RFC 9457 problem
       content:
@@ -339,6 +397,13 @@ components:
         - { $ref: "#/components/schemas/SweepJob" }
         - { $ref: "#/components/schemas/OptimizationJob" }
         - { $ref: "#/components/schemas/PresetJob" }
+    Notify:
+      type: object
+      description: POST the job's summary here when it ends, signed with the tenant's secret (docs/service.md, "Webhooks"); the host must be on the server's --webhook-allow list.
+      required: [url]
+      properties:
+        url: { type: string, maxLength: 2048, pattern: "^http://" }
+      additionalProperties: false
     PresetJob:
       type: object
       required: [preset]
@@ -349,6 +414,7 @@ components:
       type: object
       required: [kind, spar]
       properties:
+        notify: { $ref: "#/components/schemas/Notify" }
         kind: { const: section }
         spar: { $ref: "#/components/schemas/Spar" }
         derivatives: { type: boolean }
@@ -384,6 +450,7 @@ components:
       type: object
       required: [kind, rotor, blade]
       properties:
+        notify: { $ref: "#/components/schemas/Notify" }
         kind: { const: modes }
         rotor: { type: object }
         blade: { type: object }
@@ -394,6 +461,7 @@ components:
       type: object
       required: [kind, rotor, blade, flight]
       properties:
+        notify: { $ref: "#/components/schemas/Notify" }
         kind: { const: analysis }
         rotor: { type: object }
         blade: { type: object }
@@ -408,6 +476,7 @@ components:
       type: object
       required: [kind, of, sweep]
       properties:
+        notify: { $ref: "#/components/schemas/Notify" }
         kind: { const: sweep }
         of: { type: string, enum: [section, modes, analysis] }
         sweep:
@@ -422,6 +491,7 @@ components:
       type: object
       required: [kind, rotor, blade, flight, design_variables]
       properties:
+        notify: { $ref: "#/components/schemas/Notify" }
         kind: { const: optimization }
         rotor: { type: object }
         blade: { type: object }
@@ -439,6 +509,24 @@ components:
         state: { $ref: "#/components/schemas/JobState" }
         progress: { type: number, minimum: 0, maximum: 1 }
         progress_message: { type: [string, "null"] }
+        tenant: { type: string }
+        key_id: { type: [string, "null"], description: "admins only" }
+        notify:
+          type: object
+          properties:
+            url: { type: string }
+            state: { type: [string, "null"], enum: [pending, delivered, failed, null] }
+            deliveries: { type: array, items: { type: object } }
+        audit:
+          type: array
+          description: admins only
+          items:
+            type: object
+            properties:
+              action: { type: string, enum: [submitted, cancelled, deleted] }
+              tenant: { type: [string, "null"] }
+              key_id: { type: [string, "null"] }
+              at: { type: string, format: date-time }
         attempts: { type: integer }
         max_attempts: { type: integer }
         cancel_requested: { type: boolean }

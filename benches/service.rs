@@ -73,6 +73,7 @@ fn service(c: &mut Criterion) {
                 spec: json!({"kind": "sweep", "n": i}),
                 idempotency_key: None,
                 max_attempts: 3,
+                ..Default::default()
             };
             if let Inserted::Created(r) = store.insert_job(&j).await.unwrap() {
                 ids.push(r.id);
@@ -122,7 +123,7 @@ fn service(c: &mut Criterion) {
 
     // Iteration appends on one claimed job with a long lease.
     let claimed = rt
-        .block_on(store.claim("bench", 3_600_000))
+        .block_on(store.claim("bench", 3_600_000, 0))
         .unwrap()
         .unwrap();
     let next = AtomicI64::new(0);

@@ -68,6 +68,65 @@ enum Command {
         #[arg(long, env = "ROTOROPT_DATABASE_URL")]
         database_url: String,
     },
+    /// Manage API keys (they authenticate requests; docs/service.md, "Security model").
+    Keys {
+        #[command(subcommand)]
+        command: KeysCommand,
+    },
+}
+
+#[derive(Subcommand)]
+enum KeysCommand {
+    /// Create a key for a tenant (the tenant is created with its webhook secret if new). The
+    /// key is printed once, as the last line of standard output; only its hash is stored.
+    Create {
+        /// The tenant the key acts for (letters, digits, `-`, `_`).
+        #[arg(long)]
+        tenant: String,
+        /// An admin key: every tenant's jobs, the metrics and the audit trail.
+        #[arg(long)]
+        admin: bool,
+        /// The tenant's CPU budget for one job, estimated seconds (larger jobs get 429).
+        #[arg(long)]
+        job_budget_s: Option<f64>,
+        #[arg(
+            long,
+            env = "ROTOROPT_DATABASE_URL",
+            default_value = "sqlite://rotoropt.db"
+        )]
+        database_url: String,
+    },
+    /// List the keys: id, tenant, role, created, last used, revoked.
+    List {
+        #[arg(
+            long,
+            env = "ROTOROPT_DATABASE_URL",
+            default_value = "sqlite://rotoropt.db"
+        )]
+        database_url: String,
+    },
+    /// Revoke a key by its id (the 12 hex digits after `rk_`).
+    Revoke {
+        /// The key's id.
+        id: String,
+        #[arg(
+            long,
+            env = "ROTOROPT_DATABASE_URL",
+            default_value = "sqlite://rotoropt.db"
+        )]
+        database_url: String,
+    },
+    /// Print a tenant's webhook signing secret (hex).
+    WebhookSecret {
+        #[arg(long)]
+        tenant: String,
+        #[arg(
+            long,
+            env = "ROTOROPT_DATABASE_URL",
+            default_value = "sqlite://rotoropt.db"
+        )]
+        database_url: String,
+    },
 }
 
 #[derive(Args)]
@@ -125,6 +184,18 @@ struct WorkArgs {
     /// Database connections per pool.
     #[arg(long, env = "ROTOROPT_DB_MAX_CONNECTIONS", default_value_t = 10)]
     db_max_connections: u32,
+    /// Running jobs per tenant at most (0 = no limit; the others wait in the queue).
+    #[arg(long, env = "ROTOROPT_MAX_RUNNING_PER_TENANT", default_value_t = 0)]
+    max_running_per_tenant: i64,
+    /// Wall time one attempt of a job may run, s; then it fails with code `timeout` (0 = none).
+    #[arg(long, env = "ROTOROPT_JOB_TIMEOUT_S", default_value_t = 0.0)]
+    job_timeout_s: f64,
+    /// Delay before the first webhook retry, ms (doubled each attempt).
+    #[arg(long, env = "ROTOROPT_WEBHOOK_RETRY_MS", default_value_t = 2_000)]
+    webhook_retry_ms: u64,
+    /// Webhook delivery attempts.
+    #[arg(long, env = "ROTOROPT_WEBHOOK_ATTEMPTS", default_value_t = 5)]
+    webhook_attempts: i64,
 }
 
 /// Limits of the HTTP API (docs/service.md lists each with its default).
@@ -161,6 +232,33 @@ struct HttpArgs {
     /// How long shutdown waits for open requests and streams, ms.
     #[arg(long, env = "ROTOROPT_SHUTDOWN_GRACE_MS", default_value_t = 10_000)]
     shutdown_grace_ms: u64,
+    /// When requests need an API key: auto (off a loopback bind, or once any key exists),
+    /// required, or off.
+    #[arg(long, env = "ROTOROPT_AUTH", default_value = "auto")]
+    auth: rotoropt::service::auth::AuthMode,
+    /// A browser origin allowed by CORS, e.g. https://portal.example.com (repeatable).
+    #[arg(
+        long = "cors-origin",
+        env = "ROTOROPT_CORS_ORIGINS",
+        value_delimiter = ','
+    )]
+    cors_origins: Vec<String>,
+    /// A host webhooks may be delivered to (repeatable; none = webhooks refused).
+    #[arg(
+        long = "webhook-allow",
+        env = "ROTOROPT_WEBHOOK_ALLOW",
+        value_delimiter = ','
+    )]
+    webhook_allow: Vec<String>,
+    /// Queued jobs per tenant at most (more → 429).
+    #[arg(long, env = "ROTOROPT_MAX_QUEUED_PER_TENANT", default_value_t = 1000)]
+    max_queued_per_tenant: i64,
+    /// Requests per second per key (0 = no limit; more → 429).
+    #[arg(long, env = "ROTOROPT_RATE_LIMIT_PER_S", default_value_t = 50.0)]
+    rate_limit_per_s: f64,
+    /// Burst size of the per-key rate limit.
+    #[arg(long, env = "ROTOROPT_RATE_LIMIT_BURST", default_value_t = 100.0)]
+    rate_limit_burst: f64,
 }
 
 impl HttpArgs {
@@ -174,6 +272,12 @@ impl HttpArgs {
         c.max_connections = self.max_connections;
         c.max_event_streams = self.max_event_streams;
         c.shutdown_grace = Duration::from_millis(self.shutdown_grace_ms);
+        c.auth = self.auth;
+        c.cors_origins = self.cors_origins.clone();
+        c.webhook_allow = self.webhook_allow.clone();
+        c.max_queued_per_tenant = self.max_queued_per_tenant;
+        c.rate_limit_per_s = self.rate_limit_per_s;
+        c.rate_limit_burst = self.rate_limit_burst;
     }
 }
 
@@ -197,6 +301,11 @@ impl WorkArgs {
         c.db.idle_in_transaction_timeout =
             Duration::from_millis(self.db_idle_in_transaction_timeout_ms);
         c.db.max_connections = self.db_max_connections;
+        c.max_running_per_tenant = self.max_running_per_tenant;
+        c.job_timeout = (self.job_timeout_s > 0.0)
+            .then(|| Duration::from_secs_f64(self.job_timeout_s.min(1e9)));
+        c.webhook_retry = Duration::from_millis(self.webhook_retry_ms);
+        c.webhook_attempts = self.webhook_attempts;
     }
 }
 
@@ -277,6 +386,7 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
             })?;
             Ok(ExitCode::SUCCESS)
         }
+        Command::Keys { command } => keys(command),
         Command::Migrate { database_url } => {
             runtime()?.block_on(async {
                 let store = rotoropt::service::db::Store::connect(&database_url).await?;
@@ -318,6 +428,98 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
     }
+}
+
+/// `rotoropt keys …`: the key store, straight on the database.
+fn keys(command: KeysCommand) -> anyhow::Result<ExitCode> {
+    use rotoropt::service::auth;
+    use rotoropt::service::db::Store;
+    let url = match &command {
+        KeysCommand::Create { database_url, .. }
+        | KeysCommand::List { database_url }
+        | KeysCommand::Revoke { database_url, .. }
+        | KeysCommand::WebhookSecret { database_url, .. } => database_url.clone(),
+    };
+    runtime()?.block_on(async move {
+        let store = Store::connect(&url).await?;
+        store.migrate().await?;
+        let code = match command {
+            KeysCommand::Create {
+                tenant,
+                admin,
+                job_budget_s,
+                ..
+            } => {
+                if !auth::valid_tenant_name(&tenant) {
+                    anyhow::bail!("tenant names are 1 to 64 letters, digits, `-` or `_`");
+                }
+                if store.ensure_tenant(&tenant, &auth::new_webhook_secret()).await? {
+                    eprintln!("created tenant `{tenant}` (its webhook secret: `rotoropt keys webhook-secret --tenant {tenant}`)");
+                }
+                if let Some(b) = job_budget_s {
+                    if !(b.is_finite() && b > 0.0) {
+                        anyhow::bail!("--job-budget-s must be a positive number of seconds");
+                    }
+                    store.set_tenant_budget(&tenant, Some(b)).await?;
+                }
+                let role = if admin {
+                    auth::Role::Admin
+                } else {
+                    auth::Role::Member
+                };
+                let key = auth::generate_key(&tenant, role, rotoropt::service::db::now_ms());
+                store.insert_key(&key.row).await?;
+                eprintln!(
+                    "created {} key {} for tenant `{tenant}`; it is shown once, below:",
+                    role.as_str(),
+                    key.row.id
+                );
+                println!("{}", key.token);
+                ExitCode::SUCCESS
+            }
+            KeysCommand::List { .. } => {
+                let when = |ms: Option<i64>| {
+                    ms.and_then(chrono::DateTime::from_timestamp_millis)
+                        .map(|t| t.format("%Y-%m-%d %H:%M").to_string())
+                        .unwrap_or_else(|| "-".into())
+                };
+                println!("{:<14} {:<20} {:<7} {:<17} {:<17} revoked", "id", "tenant", "role", "created", "last used");
+                for k in store.list_keys().await? {
+                    println!(
+                        "{:<14} {:<20} {:<7} {:<17} {:<17} {}",
+                        k.id,
+                        k.tenant,
+                        k.role,
+                        when(Some(k.created_at)),
+                        when(k.last_used_at),
+                        when(k.revoked_at)
+                    );
+                }
+                ExitCode::SUCCESS
+            }
+            KeysCommand::Revoke { id, .. } => {
+                if store.revoke_key(&id).await? {
+                    eprintln!("revoked key {id}");
+                    ExitCode::SUCCESS
+                } else {
+                    eprintln!("error: no active key {id}");
+                    ExitCode::FAILURE
+                }
+            }
+            KeysCommand::WebhookSecret { tenant, .. } => match store.tenant(&tenant).await? {
+                Some(t) => {
+                    println!("{}", t.webhook_secret);
+                    ExitCode::SUCCESS
+                }
+                None => {
+                    eprintln!("error: no tenant `{tenant}`");
+                    ExitCode::FAILURE
+                }
+            },
+        };
+        store.close().await;
+        Ok(code)
+    })
 }
 
 fn read_json(path: &Path) -> anyhow::Result<Value> {

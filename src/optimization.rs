@@ -166,8 +166,9 @@ pub struct OptimizerSpec {
     /// Seed of the space-filling starts.
     pub seed: u64,
     /// Search a balanced ply angle (as many +θ as −θ plies in every wall it appears in) over
-    /// [0, upper] only: the membrane model makes J even in it (default true).
-    pub use_symmetry: bool,
+    /// [0, upper] only: the membrane model makes J even in it. Default: true for SQP, false for
+    /// the paper's method (its path reproduces the paper's, over the whole box).
+    pub use_symmetry: Option<bool>,
 }
 impl Default for OptimizerSpec {
     fn default() -> Self {
@@ -184,7 +185,7 @@ impl Default for OptimizerSpec {
             fd_step_deg: 0.5,
             starts: None,
             seed: 0,
-            use_symmetry: true,
+            use_symmetry: None,
         }
     }
 }
@@ -380,7 +381,11 @@ pub fn plan(spec: &Value) -> Result<OptimizationPlan, ValidationErrors> {
     let (job, case, _) = crate::spec::analysis::case_from_job(&analysis)?;
     let analysis_size = crate::spec::analysis::analysis_size(&job, &case);
     // Symmetry: a balanced angle searched over [0, upper] when its bounds are symmetric.
-    let symmetric: Vec<String> = if members.optimizer.use_symmetry {
+    let fold = members
+        .optimizer
+        .use_symmetry
+        .unwrap_or(members.optimizer.method == OptimizerMethod::Sqp);
+    let symmetric: Vec<String> = if fold {
         let balanced = balanced_variables(analysis.pointer("/blade/spar"));
         names
             .iter()
@@ -1009,7 +1014,13 @@ pub fn run_optimization_job(
             termination: None,
             error: Some(e.to_string()),
             kkt: None,
-            evaluations: 0,
+            evaluations: history
+                .iter()
+                .chain(&bridge.records)
+                .filter(|r| r["start"] == json!(k))
+                .filter_map(|r| r["evaluations"].as_u64())
+                .max()
+                .unwrap_or(0),
             iterations: history
                 .iter()
                 .chain(&bridge.records)

@@ -25,6 +25,7 @@ fn new_job(key: Option<&str>, max_attempts: i64) -> NewJob {
         spec: json!({"kind": "sweep", "n": 3}),
         idempotency_key: key.map(str::to_string),
         max_attempts,
+        ..Default::default()
     }
 }
 
@@ -32,17 +33,18 @@ async fn insert(s: &Store, j: &NewJob) -> String {
     match s.insert_job(j).await.expect("insert") {
         Inserted::Created(r) => r.id,
         Inserted::Existing(_) => panic!("unexpected existing job"),
+        Inserted::QuotaExceeded { .. } => panic!("no quota here"),
     }
 }
 
 async fn claim_is_exclusive_and_writes_are_fenced(db: TestDb) {
     let s = store(&db).await;
     let id = insert(&s, &new_job(None, 3)).await;
-    let c = s.claim("w1", 10_000).await.unwrap().expect("claimed");
+    let c = s.claim("w1", 10_000, 0).await.unwrap().expect("claimed");
     assert_eq!(c.id, id);
     assert_eq!(c.attempt, 1);
     assert!(
-        s.claim("w2", 10_000).await.unwrap().is_none(),
+        s.claim("w2", 10_000, 0).await.unwrap().is_none(),
         "second claim must find nothing"
     );
 
@@ -126,7 +128,7 @@ async fn claim_is_exclusive_and_writes_are_fenced(db: TestDb) {
 async fn expired_leases_are_swept_with_bounded_attempts(db: TestDb) {
     let s = store(&db).await;
     let id = insert(&s, &new_job(None, 2)).await;
-    let c1 = s.claim("w1", 1).await.unwrap().expect("claim 1");
+    let c1 = s.claim("w1", 1, 0).await.unwrap().expect("claim 1");
     let rec = json!({"x": 0});
     assert!(s
         .append_iteration(&id, &c1.lease_token, 0, &rec, &json!({"s": 0}), "w1", 1)
@@ -145,7 +147,7 @@ async fn expired_leases_are_swept_with_bounded_attempts(db: TestDb) {
         .await
         .unwrap());
 
-    let c2 = s.claim("w2", 1).await.unwrap().expect("claim 2");
+    let c2 = s.claim("w2", 1, 0).await.unwrap().expect("claim 2");
     assert_eq!(c2.attempt, 2);
     // The resume point is the last stored iteration with its state.
     assert_eq!(
@@ -161,7 +163,7 @@ async fn expired_leases_are_swept_with_bounded_attempts(db: TestDb) {
     );
     let j = s.get_job(&id).await.unwrap().unwrap();
     assert_eq!(j.error.unwrap()["code"], "lease-expired");
-    assert!(s.claim("w3", 1000).await.unwrap().is_none());
+    assert!(s.claim("w3", 1000, 0).await.unwrap().is_none());
 }
 
 async fn cancellation_paths(db: TestDb) {
@@ -172,7 +174,7 @@ async fn cancellation_paths(db: TestDb) {
         other => panic!("{other:?}"),
     }
     let running = insert(&s, &new_job(None, 3)).await;
-    let c = s.claim("w", 10_000).await.unwrap().expect("claim");
+    let c = s.claim("w", 10_000, 0).await.unwrap().expect("claim");
     assert_eq!(c.id, running, "the cancelled job must not be claimed");
     match s.request_cancel(&running).await.unwrap() {
         CancelOutcome::Accepted(j) => {
@@ -201,6 +203,7 @@ async fn idempotency_keys_return_the_first_job(db: TestDb) {
     match s.insert_job(&new_job(Some("k-1"), 3)).await.unwrap() {
         Inserted::Existing(j) => assert_eq!(j.id, first),
         Inserted::Created(_) => panic!("second insert with the same key created a job"),
+        Inserted::QuotaExceeded { .. } => panic!("no quota here"),
     }
     let other = insert(&s, &new_job(Some("k-2"), 3)).await;
     assert_ne!(other, first);
@@ -217,7 +220,7 @@ async fn concurrent_claimers_never_share_a_job(db: TestDb) {
         let s = s.clone();
         tasks.push(tokio::spawn(async move {
             let mut mine = Vec::new();
-            while let Some(c) = s.claim(&format!("w{w}"), 60_000).await.expect("claim") {
+            while let Some(c) = s.claim(&format!("w{w}"), 60_000, 0).await.expect("claim") {
                 mine.push(c.id);
             }
             mine
@@ -235,7 +238,7 @@ async fn concurrent_claimers_never_share_a_job(db: TestDb) {
 async fn iterations_are_append_only_and_paged(db: TestDb) {
     let s = store(&db).await;
     let id = insert(&s, &new_job(None, 3)).await;
-    let c = s.claim("w", 60_000).await.unwrap().unwrap();
+    let c = s.claim("w", 60_000, 0).await.unwrap().unwrap();
     for i in 0..10 {
         let ok = s
             .append_iteration(
@@ -284,7 +287,7 @@ async fn iterations_are_append_only_and_paged(db: TestDb) {
 async fn non_finite_numbers_round_trip_explicitly(db: TestDb) {
     let s = store(&db).await;
     let id = insert(&s, &new_job(None, 3)).await;
-    let c = s.claim("w", 60_000).await.unwrap().unwrap();
+    let c = s.claim("w", 60_000, 0).await.unwrap().unwrap();
     #[derive(serde::Serialize)]
     struct Record {
         objective: f64,

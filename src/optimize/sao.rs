@@ -397,8 +397,8 @@ fn cycles<P: Problem>(
             if term == Some(Termination::Converged) && !r.satisfied {
                 term = Some(Termination::Stalled);
                 message = format!(
-                    "{message}; but the Kuhn–Tucker conditions of the true problem do not hold (residual {:.2e} per unit, tolerance {:.0e})",
-                    r.relative_residual, r.tolerance
+                    "{message}; but the Kuhn–Tucker conditions of the true problem do not hold (residual {:.2e} per unit, complementarity {:.2e}, tolerance {:.0e})",
+                    r.relative_residual, r.complementarity, r.tolerance
                 );
             }
             report = Some(r);

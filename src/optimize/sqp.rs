@@ -318,7 +318,7 @@ fn solve_subproblem(
     state: &SqpState,
     penalty: f64,
     shifted: Option<&[f64]>,
-) -> Result<QpStep, OptimizeError> {
+) -> Result<QpStep, String> {
     let e = &state.evaluation;
     let g0: &[f64] = shifted.unwrap_or(&e.constraints);
     let (n, m) = (state.x.len(), e.constraints.len());
@@ -357,8 +357,8 @@ fn solve_subproblem(
         a[(2 * m + n + i, i)] = -1.0;
         rhs[2 * m + n + i] = lo;
     }
-    let sol = qp::solve(&h, &c, &a, &rhs)
-        .map_err(|err| OptimizeError::InvalidState(format!("QP subproblem: {err}")))?;
+    let sol =
+        qp::solve(&h, &c, &a, &rhs).map_err(|err| format!("the QP subproblem failed: {err}"))?;
     let d: Vec<f64> = (0..n)
         .map(|i| sol.z[i].clamp(box_lower[i] - state.x[i], box_upper[i] - state.x[i]))
         .collect();
@@ -386,6 +386,23 @@ fn solve_subproblem(
         box_lower,
         box_upper,
     })
+}
+
+/// B ← β I with β such that a steepest-descent step spans the trust radius.
+fn reset_hessian(state: &mut SqpState) {
+    let n = state.x.len();
+    let g = state
+        .evaluation
+        .objective_gradient
+        .iter()
+        .fold(0.0f64, |a, v| a.max(v.abs()))
+        / state.scale;
+    let beta = (g / state.trust_radius.max(1e-12)).max(1e-12);
+    state.hessian = vec![0.0; n * n];
+    for i in 0..n {
+        state.hessian[i * n + i] = beta;
+    }
+    state.hessian_scaled = false;
 }
 
 fn lagrangian_gradient(e: &Evaluation, scale: f64, lambda: &[f64]) -> DVector<f64> {
@@ -449,7 +466,42 @@ fn iterate<P: Problem>(
         if state.penalty < 1.5 * lmax {
             state.penalty = 2.0 * lmax;
         }
-        let mut step = solve_subproblem(&state, state.penalty, None)?;
+        // A subproblem the QP solver cannot solve (a Hessian gone bad in rounding) is retried
+        // once from a fresh scaled-identity Hessian; if that fails too the run ends here.
+        let first = match solve_subproblem(&state, state.penalty, None) {
+            Ok(step) => Ok(step),
+            Err(_) => {
+                reset_hessian(&mut state);
+                solve_subproblem(&state, state.penalty, None)
+            }
+        };
+        let mut step = match first {
+            Ok(step) => step,
+            Err(why) => {
+                let report = kkt_report(&state);
+                let t = if report.satisfied {
+                    Termination::Converged
+                } else {
+                    stalled_or_infeasible(&report)
+                };
+                state.iteration = i;
+                state.finished = Some(t);
+                state.message = Some(why.clone());
+                let record = make_record(
+                    &state,
+                    None,
+                    &[],
+                    false,
+                    None,
+                    Some(report.clone()),
+                    t.into(),
+                    &options,
+                );
+                let _ = options.observer.on_iteration(&record, &state);
+                records.push(record);
+                return Ok(finish(state, records, t, report, why));
+            }
+        };
         // Linearized constraints that the trust region cannot satisfy at this penalty: raise
         // it (up to 1e8) while that buys a smaller linearized violation.
         for _ in 0..3 {
@@ -457,7 +509,9 @@ fn iterate<P: Problem>(
             {
                 break;
             }
-            let trial = solve_subproblem(&state, state.penalty * 10.0, None)?;
+            let Ok(trial) = solve_subproblem(&state, state.penalty * 10.0, None) else {
+                break;
+            };
             if trial.predicted_max_constraint < step.predicted_max_constraint - 1e-12 {
                 state.penalty *= 10.0;
                 step = trial;
@@ -479,8 +533,8 @@ fn iterate<P: Problem>(
                 (
                     stalled_or_infeasible(&report),
                     format!(
-                        "the quadratic model predicts no decrease, but the Kuhn–Tucker residual is {:.2e} per unit (tolerance {:.0e}) and max g = {:.2e}",
-                        report.relative_residual, report.tolerance, report.max_constraint
+                        "the quadratic model predicts no decrease, but the Kuhn–Tucker conditions do not hold: residual {:.2e} per unit, complementarity {:.2e} (tolerance {:.0e}), max g = {:.2e}",
+                        report.relative_residual, report.complementarity, report.tolerance, report.max_constraint
                     ),
                 )
             };
@@ -592,8 +646,8 @@ fn iterate<P: Problem>(
                 stalled_or_infeasible(&report)
             };
             Some((t, format!(
-                "the trust radius fell below {:.0e} with the Kuhn–Tucker residual at {:.2e} per unit and max g = {:.2e}",
-                st.min_trust_radius, report.relative_residual, report.max_constraint
+                "the trust radius fell below {:.0e} with the Kuhn–Tucker residual at {:.2e} per unit, complementarity {:.2e} and max g = {:.2e}",
+                st.min_trust_radius, report.relative_residual, report.complementarity, report.max_constraint
             )))
         } else if i >= st.max_iterations {
             let t = if report.feasible {

@@ -55,6 +55,26 @@ pub struct Config {
     pub cancel_poll: Duration,
     /// Database timeouts.
     pub db: DbSettings,
+    /// When requests need an API key (default `auto`: off a loopback bind, or once a key exists).
+    pub auth: crate::service::auth::AuthMode,
+    /// Browser origins allowed by CORS (none by default).
+    pub cors_origins: Vec<String>,
+    /// Hosts a webhook may be delivered to (none by default: webhooks are refused).
+    pub webhook_allow: Vec<String>,
+    /// Delay before the first webhook retry; doubled each attempt (default 2 s).
+    pub webhook_retry: Duration,
+    /// Delivery attempts per webhook (default 5).
+    pub webhook_attempts: i64,
+    /// Queued or retrying jobs per tenant at most (default 1000; more → 429).
+    pub max_queued_per_tenant: i64,
+    /// Running jobs per tenant at most (0 = no limit); the others wait in the queue.
+    pub max_running_per_tenant: i64,
+    /// Requests per second per key, sustained (0 = no limit; default 50) …
+    pub rate_limit_per_s: f64,
+    /// … with bursts up to this many (default 100).
+    pub rate_limit_burst: f64,
+    /// Wall time a job may run before it fails with code `timeout` (None = no limit).
+    pub job_timeout: Option<Duration>,
 }
 
 /// Timeouts of the database sessions: no request waits long on a busy or stuck store; it gets
@@ -116,6 +136,16 @@ impl Config {
             shutdown_grace: Duration::from_secs(10),
             cancel_poll: Duration::from_millis(500),
             db: DbSettings::default(),
+            auth: crate::service::auth::AuthMode::Auto,
+            cors_origins: Vec::new(),
+            webhook_allow: Vec::new(),
+            webhook_retry: Duration::from_secs(2),
+            webhook_attempts: 5,
+            max_queued_per_tenant: 1000,
+            max_running_per_tenant: 0,
+            rate_limit_per_s: 50.0,
+            rate_limit_burst: 100.0,
+            job_timeout: None,
         }
     }
 
@@ -146,7 +176,41 @@ impl Config {
         if self.db.max_connections == 0 {
             return Err("the database pool needs at least one connection".into());
         }
+        if self.max_queued_per_tenant < 1 || self.max_running_per_tenant < 0 {
+            return Err("the per-tenant queue limit must be at least 1 (running: 0 = none)".into());
+        }
+        if !(self.rate_limit_per_s >= 0.0 && self.rate_limit_burst >= 1.0) {
+            return Err("the rate limit must be non-negative with a burst of at least 1".into());
+        }
+        if self.webhook_attempts < 1 {
+            return Err("webhooks need at least one delivery attempt".into());
+        }
+        for o in &self.cors_origins {
+            if axum::http::HeaderValue::from_str(o).is_err()
+                || !(o.starts_with("http://") || o.starts_with("https://"))
+            {
+                return Err(format!("CORS origin `{o}` must be an http(s) origin such as https://portal.example.com"));
+            }
+        }
         Ok(())
+    }
+}
+
+impl Config {
+    /// Is the bind address a loopback address (127.0.0.0/8, ::1, localhost)?
+    pub fn binds_loopback(&self) -> bool {
+        let Some(bind) = &self.bind else {
+            return true;
+        };
+        let host = bind
+            .rsplit_once(':')
+            .map_or(bind.as_str(), |(h, _)| h)
+            .trim_start_matches('[')
+            .trim_end_matches(']');
+        host == "localhost"
+            || host
+                .parse::<std::net::IpAddr>()
+                .is_ok_and(|ip| ip.is_loopback())
     }
 }
 

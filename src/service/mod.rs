@@ -7,10 +7,12 @@
 //! sweeper until the shutdown future resolves, then stops workers gracefully (a running job is
 //! handed back to the queue with its attempt refunded).
 
+pub mod auth;
 pub mod config;
 pub mod db;
 pub mod http;
 pub mod jobs;
+pub mod webhooks;
 
 pub use config::Config;
 
@@ -43,6 +45,26 @@ impl Application {
         config.validate().map_err(anyhow::Error::msg)?;
         let store = Store::connect_with(&config.database_url, &config.db).await?;
         store.migrate().await?;
+        // Secure by default: an API reachable from the network needs keys (docs/service.md).
+        if let Some(addr) = &config.bind {
+            let open = !config.binds_loopback();
+            match config.auth {
+                auth::AuthMode::Off if open => tracing::warn!(
+                    bind = %addr,
+                    "authentication is off on a non-loopback address: anyone who reaches the port can read, submit and cancel every job"
+                ),
+                auth::AuthMode::Auto | auth::AuthMode::Required
+                    if open && store.active_keys().await? == 0 =>
+                {
+                    anyhow::bail!(
+                        "refusing to serve {addr} without API keys: create one with \
+                         `rotoropt keys create --tenant NAME --database-url …`, or pass --auth off \
+                         to serve without authentication"
+                    );
+                }
+                _ => {}
+            }
+        }
         let (listener, port) = match &config.bind {
             Some(addr) => {
                 let l = TcpListener::bind(addr)
@@ -96,6 +118,8 @@ impl Application {
             process_id,
             cancel_poll: self.config.cancel_poll,
             running: running.clone(),
+            max_running_per_tenant: self.config.max_running_per_tenant,
+            job_timeout: self.config.job_timeout,
         };
         let mut tasks = Vec::new();
         for i in 0..self.config.workers {
@@ -105,6 +129,19 @@ impl Application {
                 stop_rx.clone(),
             )));
         }
+        tasks.push(tokio::spawn(
+            webhooks::Dispatcher {
+                store: self.store.clone(),
+                allow: self.config.webhook_allow.clone(),
+                retry: self.config.webhook_retry,
+                attempts: self.config.webhook_attempts,
+                poll: self
+                    .config
+                    .poll_interval
+                    .max(std::time::Duration::from_millis(200)),
+            }
+            .run(stop_rx.clone()),
+        ));
         tasks.push(tokio::spawn(jobs::sweeper::run(
             self.store.clone(),
             self.config.sweep_interval,
@@ -113,7 +150,10 @@ impl Application {
         )));
 
         let server = self.listener.map(|listener| {
+            let (auth, limiter) = http::AppState::access(&self.config);
             let state = http::AppState {
+                auth,
+                limiter,
                 store: self.store.clone(),
                 runner: self.runner.clone(),
                 config: self.config.clone(),

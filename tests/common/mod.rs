@@ -136,13 +136,18 @@ macro_rules! on_both_backends {
                 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
                 async fn sqlite() {
                     if let Some(db) = $crate::common::TestDb::new($crate::common::Backend::Sqlite).await {
-                        super::$test(db).await;
+                        // A hung test fails instead of holding CI until its hard limit.
+                        tokio::time::timeout(std::time::Duration::from_secs(300), super::$test(db))
+                            .await
+                            .expect("the test did not finish within 300 s");
                     }
                 }
                 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
                 async fn postgres() {
                     if let Some(db) = $crate::common::TestDb::new($crate::common::Backend::Postgres).await {
-                        super::$test(db).await;
+                        tokio::time::timeout(std::time::Duration::from_secs(300), super::$test(db))
+                            .await
+                            .expect("the test did not finish within 300 s");
                     }
                 }
             }

@@ -7,7 +7,7 @@
 /// Generates the shared `impl` body. `$claim` is the back end's claim statement; the type must
 /// provide `self.pool` and `async fn begin_write(&self)`.
 macro_rules! store_methods {
-    ($claim:expr) => {
+    ($claim:expr, $webhook_claim:expr) => {
         pub async fn ping(&self) -> Result<(), DbError> {
             sqlx::query("SELECT 1").execute(&self.pool).await?;
             Ok(())
@@ -26,9 +26,25 @@ macro_rules! store_methods {
             let now = now_ms();
             let spec = serde_json::to_string(&job.spec)?;
             let mut tx = self.begin_write().await?;
+            if let (Some(tenant), Some(limit)) = (&job.tenant, job.max_queued) {
+                // Counted inside the write transaction (SQLite's is exclusive; PostgreSQL's takes
+                // the tenant's advisory lock), so concurrent submissions cannot both slip in.
+                lock_tenant(&mut tx, tenant).await?;
+                let queued: i64 = sqlx::query_scalar(
+                    "SELECT COUNT(*) FROM jobs WHERE tenant = $1 AND state IN ('queued', 'retrying')",
+                )
+                .bind(tenant)
+                .fetch_one(&mut *tx)
+                .await?;
+                if queued >= limit {
+                    tx.rollback().await?;
+                    return Ok(Inserted::QuotaExceeded { queued, limit });
+                }
+            }
             let inserted = sqlx::query(
                 "INSERT INTO jobs (id, kind, state, spec, idempotency_key, max_attempts, \
-                 run_after, created_at, updated_at) VALUES ($1, $2, 'queued', $3, $4, $5, $6, $6, $6)",
+                 run_after, created_at, updated_at, tenant, key_id, notify_url, webhook_state) \
+                 VALUES ($1, $2, 'queued', $3, $4, $5, $6, $6, $6, $7, $8, $9, $10)",
             )
             .bind(&job.id)
             .bind(&job.kind)
@@ -36,6 +52,10 @@ macro_rules! store_methods {
             .bind(&job.idempotency_key)
             .bind(job.max_attempts)
             .bind(now)
+            .bind(&job.tenant)
+            .bind(&job.key_id)
+            .bind(&job.notify_url)
+            .bind(job.notify_url.as_ref().map(|_| "pending"))
             .execute(&mut *tx)
             .await;
             match inserted {
@@ -52,6 +72,7 @@ macro_rules! store_methods {
                 Err(e) => return Err(e.into()),
             }
             insert_event(&mut *tx, &job.id, "state", &state_event(JobState::Queued), now).await?;
+            insert_audit(&mut *tx, &job.id, job.tenant.as_deref(), job.key_id.as_deref(), "submitted", now).await?;
             tx.commit().await?;
             let row = self
                 .get_job(&job.id)
@@ -116,12 +137,14 @@ macro_rules! store_methods {
                 "SELECT ",
                 job_summary_columns!(),
                 " FROM jobs WHERE ($1 IS NULL OR state = $1) AND ($2 IS NULL OR kind = $2) \
-                 AND ($3 IS NULL OR id < $3) ORDER BY id DESC LIMIT $4"
+                 AND ($3 IS NULL OR id < $3) AND ($5 IS NULL OR tenant = $5) \
+                 ORDER BY id DESC LIMIT $4"
             ))
             .bind(f.state.map(JobState::as_str))
             .bind(&f.kind)
             .bind(&f.before)
             .bind(f.limit)
+            .bind(&f.tenant)
             .fetch_all(&self.pool)
             .await?;
             rows.iter().map(job_from_row).collect()
@@ -240,6 +263,7 @@ macro_rules! store_methods {
             &self,
             worker_id: &str,
             lease_ms: i64,
+            max_running_per_tenant: i64,
         ) -> Result<Option<Claimed>, DbError> {
             let now = now_ms();
             let token = uuid::Uuid::new_v4().to_string();
@@ -249,6 +273,7 @@ macro_rules! store_methods {
                 .bind(now + lease_ms)
                 .bind(worker_id)
                 .bind(now)
+                .bind(max_running_per_tenant)
                 .fetch_optional(&mut *tx)
                 .await?;
             let Some(row) = row else {
@@ -508,6 +533,254 @@ macro_rules! store_methods {
             Ok(out)
         }
 
+        pub async fn ensure_tenant(&self, name: &str, secret: &str) -> Result<bool, DbError> {
+            let mut tx = self.begin_write().await?;
+            let exists: Option<String> = sqlx::query_scalar("SELECT name FROM tenants WHERE name = $1")
+                .bind(name)
+                .fetch_optional(&mut *tx)
+                .await?;
+            if exists.is_some() {
+                tx.commit().await?;
+                return Ok(false);
+            }
+            sqlx::query("INSERT INTO tenants (name, webhook_secret, created_at) VALUES ($1, $2, $3)")
+                .bind(name)
+                .bind(secret)
+                .bind(now_ms())
+                .execute(&mut *tx)
+                .await?;
+            tx.commit().await?;
+            Ok(true)
+        }
+
+        pub async fn tenant(&self, name: &str) -> Result<Option<TenantRow>, DbError> {
+            let row = sqlx::query(
+                "SELECT name, webhook_secret, max_job_cpu_seconds FROM tenants WHERE name = $1",
+            )
+            .bind(name)
+            .fetch_optional(&self.pool)
+            .await?;
+            row.map(|r| {
+                Ok(TenantRow {
+                    name: r.try_get("name")?,
+                    webhook_secret: r.try_get("webhook_secret")?,
+                    max_job_cpu_seconds: r.try_get("max_job_cpu_seconds")?,
+                })
+            })
+            .transpose()
+        }
+
+        pub async fn set_tenant_budget(&self, name: &str, seconds: Option<f64>) -> Result<bool, DbError> {
+            let n = sqlx::query("UPDATE tenants SET max_job_cpu_seconds = $2 WHERE name = $1")
+                .bind(name)
+                .bind(seconds)
+                .execute(&self.pool)
+                .await?
+                .rows_affected();
+            Ok(n == 1)
+        }
+
+        pub async fn insert_key(&self, key: &KeyRow) -> Result<(), DbError> {
+            sqlx::query(
+                "INSERT INTO api_keys (id, tenant, role, salt, hash, created_at) \
+                 VALUES ($1, $2, $3, $4, $5, $6)",
+            )
+            .bind(&key.id)
+            .bind(&key.tenant)
+            .bind(&key.role)
+            .bind(&key.salt)
+            .bind(&key.hash)
+            .bind(key.created_at)
+            .execute(&self.pool)
+            .await?;
+            Ok(())
+        }
+
+        pub async fn find_key(&self, id: &str) -> Result<Option<KeyRow>, DbError> {
+            let row = sqlx::query(concat!("SELECT ", key_columns!(), " FROM api_keys WHERE id = $1"))
+                .bind(id)
+                .fetch_optional(&self.pool)
+                .await?;
+            row.map(|r| key_from_row(&r)).transpose()
+        }
+
+        pub async fn list_keys(&self) -> Result<Vec<KeyRow>, DbError> {
+            let rows = sqlx::query(concat!("SELECT ", key_columns!(), " FROM api_keys ORDER BY created_at, id"))
+                .fetch_all(&self.pool)
+                .await?;
+            rows.iter().map(key_from_row).collect()
+        }
+
+        pub async fn revoke_key(&self, id: &str) -> Result<bool, DbError> {
+            let n = sqlx::query(
+                "UPDATE api_keys SET revoked_at = $2 WHERE id = $1 AND revoked_at IS NULL",
+            )
+            .bind(id)
+            .bind(now_ms())
+            .execute(&self.pool)
+            .await?
+            .rows_affected();
+            Ok(n == 1)
+        }
+
+        pub async fn touch_key(&self, id: &str) -> Result<(), DbError> {
+            let now = now_ms();
+            // At most one write a minute per key.
+            sqlx::query(
+                "UPDATE api_keys SET last_used_at = $2 WHERE id = $1 \
+                 AND (last_used_at IS NULL OR last_used_at < $3)",
+            )
+            .bind(id)
+            .bind(now)
+            .bind(now - 60_000)
+            .execute(&self.pool)
+            .await?;
+            Ok(())
+        }
+
+        pub async fn active_keys(&self) -> Result<i64, DbError> {
+            Ok(sqlx::query_scalar("SELECT COUNT(*) FROM api_keys WHERE revoked_at IS NULL")
+                .fetch_one(&self.pool)
+                .await?)
+        }
+
+        pub async fn record_audit(
+            &self,
+            job_id: &str,
+            tenant: Option<&str>,
+            key_id: Option<&str>,
+            action: &str,
+        ) -> Result<(), DbError> {
+            insert_audit(&self.pool, job_id, tenant, key_id, action, now_ms()).await
+        }
+
+        pub async fn audit(&self, job_id: &str) -> Result<Vec<AuditRow>, DbError> {
+            let rows = sqlx::query(
+                "SELECT tenant, key_id, action, at FROM job_audit WHERE job_id = $1 ORDER BY seq",
+            )
+            .bind(job_id)
+            .fetch_all(&self.pool)
+            .await?;
+            rows.iter()
+                .map(|r| {
+                    Ok(AuditRow {
+                        tenant: r.try_get("tenant")?,
+                        key_id: r.try_get("key_id")?,
+                        action: r.try_get("action")?,
+                        at: r.try_get("at")?,
+                    })
+                })
+                .collect()
+        }
+
+        pub async fn delete_job(&self, id: &str) -> Result<DeleteOutcome, DbError> {
+            let mut tx = self.begin_write().await?;
+            let state: Option<String> = sqlx::query_scalar("SELECT state FROM jobs WHERE id = $1")
+                .bind(id)
+                .fetch_optional(&mut *tx)
+                .await?;
+            let Some(state) = state.and_then(|s| JobState::parse(&s)) else {
+                tx.rollback().await?;
+                return Ok(DeleteOutcome::NotFound);
+            };
+            if !state.is_terminal() {
+                tx.rollback().await?;
+                return Ok(DeleteOutcome::NotTerminal(state));
+            }
+            for table in ["job_iterations", "job_events", "webhook_deliveries"] {
+                sqlx::query(sqlx::AssertSqlSafe(format!("DELETE FROM {table} WHERE job_id = $1")))
+                    .bind(id)
+                    .execute(&mut *tx)
+                    .await?;
+            }
+            sqlx::query("DELETE FROM jobs WHERE id = $1")
+                .bind(id)
+                .execute(&mut *tx)
+                .await?;
+            tx.commit().await?;
+            Ok(DeleteOutcome::Deleted)
+        }
+
+        pub async fn claim_webhook(&self, lease_ms: i64) -> Result<Option<WebhookDue>, DbError> {
+            let now = now_ms();
+            let mut tx = self.begin_write().await?;
+            let row = sqlx::query($webhook_claim)
+                .bind(now)
+                .bind(now + lease_ms)
+                .fetch_optional(&mut *tx)
+                .await?;
+            tx.commit().await?;
+            row.map(|r| {
+                Ok(WebhookDue {
+                    job_id: r.try_get("id")?,
+                    url: r.try_get::<Option<String>, _>("notify_url")?.unwrap_or_default(),
+                    tenant: r.try_get("tenant")?,
+                    attempt: r.try_get("webhook_attempts")?,
+                })
+            })
+            .transpose()
+        }
+
+        #[allow(clippy::too_many_arguments)]
+        pub async fn record_delivery(
+            &self,
+            job_id: &str,
+            attempt: i64,
+            url: &str,
+            status_code: Option<i64>,
+            error: Option<&str>,
+            outcome: WebhookOutcome,
+        ) -> Result<(), DbError> {
+            let now = now_ms();
+            let mut tx = self.begin_write().await?;
+            sqlx::query(
+                "INSERT INTO webhook_deliveries (job_id, attempt, url, status_code, error, at) \
+                 VALUES ($1, $2, $3, $4, $5, $6)",
+            )
+            .bind(job_id)
+            .bind(attempt)
+            .bind(url)
+            .bind(status_code)
+            .bind(error)
+            .bind(now)
+            .execute(&mut *tx)
+            .await?;
+            let (state, next_at): (&str, Option<i64>) = match outcome {
+                WebhookOutcome::Delivered => ("delivered", None),
+                WebhookOutcome::GaveUp => ("failed", None),
+                WebhookOutcome::RetryAfterMs(ms) => ("pending", Some(now + ms)),
+            };
+            sqlx::query("UPDATE jobs SET webhook_state = $2, webhook_next_at = $3 WHERE id = $1")
+                .bind(job_id)
+                .bind(state)
+                .bind(next_at)
+                .execute(&mut *tx)
+                .await?;
+            tx.commit().await?;
+            Ok(())
+        }
+
+        pub async fn deliveries(&self, job_id: &str) -> Result<Vec<DeliveryRow>, DbError> {
+            let rows = sqlx::query(
+                "SELECT attempt, url, status_code, error, at FROM webhook_deliveries \
+                 WHERE job_id = $1 ORDER BY seq",
+            )
+            .bind(job_id)
+            .fetch_all(&self.pool)
+            .await?;
+            rows.iter()
+                .map(|r| {
+                    Ok(DeliveryRow {
+                        attempt: r.try_get("attempt")?,
+                        url: r.try_get("url")?,
+                        status_code: r.try_get("status_code")?,
+                        error: r.try_get("error")?,
+                        at: r.try_get("at")?,
+                    })
+                })
+                .collect()
+        }
+
         pub async fn count_by_state(&self) -> Result<Vec<(JobState, i64)>, DbError> {
             let rows = sqlx::query("SELECT state, COUNT(*) AS n FROM jobs GROUP BY state")
                 .fetch_all(&self.pool)
@@ -529,7 +802,7 @@ macro_rules! job_columns {
     () => {
         "id, kind, state, spec, idempotency_key, progress, progress_message, result, error, \
          attempts, max_attempts, cancel_requested, worker_id, created_at, started_at, \
-         finished_at, updated_at"
+         finished_at, updated_at, tenant, key_id, notify_url, webhook_state"
     };
 }
 
@@ -538,7 +811,15 @@ macro_rules! job_summary_columns {
     () => {
         "id, kind, state, CAST('null' AS TEXT) AS spec, idempotency_key, progress, \
          progress_message, CAST(NULL AS TEXT) AS result, error, attempts, max_attempts, \
-         cancel_requested, worker_id, created_at, started_at, finished_at, updated_at"
+         cancel_requested, worker_id, created_at, started_at, finished_at, updated_at, tenant, \
+         key_id, notify_url, webhook_state"
+    };
+}
+
+/// The column list of `key_from_row`.
+macro_rules! key_columns {
+    () => {
+        "id, tenant, role, salt, hash, created_at, last_used_at, revoked_at"
     };
 }
 
@@ -571,7 +852,48 @@ macro_rules! row_helpers {
                 started_at: r.try_get("started_at")?,
                 finished_at: r.try_get("finished_at")?,
                 updated_at: r.try_get("updated_at")?,
+                tenant: r.try_get("tenant")?,
+                key_id: r.try_get("key_id")?,
+                notify_url: r.try_get("notify_url")?,
+                webhook_state: r.try_get("webhook_state")?,
             })
+        }
+
+        fn key_from_row(r: &$row) -> Result<KeyRow, DbError> {
+            Ok(KeyRow {
+                id: r.try_get("id")?,
+                tenant: r.try_get("tenant")?,
+                role: r.try_get("role")?,
+                salt: r.try_get("salt")?,
+                hash: r.try_get("hash")?,
+                created_at: r.try_get("created_at")?,
+                last_used_at: r.try_get("last_used_at")?,
+                revoked_at: r.try_get("revoked_at")?,
+            })
+        }
+
+        async fn insert_audit<'c, E>(
+            ex: E,
+            job_id: &str,
+            tenant: Option<&str>,
+            key_id: Option<&str>,
+            action: &str,
+            now: i64,
+        ) -> Result<(), DbError>
+        where
+            E: sqlx::Executor<'c, Database = $db>,
+        {
+            sqlx::query(
+                "INSERT INTO job_audit (job_id, tenant, key_id, action, at) VALUES ($1, $2, $3, $4, $5)",
+            )
+            .bind(job_id)
+            .bind(tenant)
+            .bind(key_id)
+            .bind(action)
+            .bind(now)
+            .execute(ex)
+            .await?;
+            Ok(())
         }
 
         async fn insert_event<'c, E>(
@@ -604,18 +926,28 @@ macro_rules! row_helpers {
 
 pub(crate) use job_columns;
 pub(crate) use job_summary_columns;
+pub(crate) use key_columns;
 pub(crate) use row_helpers;
 pub(crate) use store_methods;
 
-/// The embedded migrations of one backend (its `0001_init.sql`), applied by `migrate`.
-pub(crate) fn migrator(init_sql: &'static str) -> sqlx::migrate::Migrator {
+/// The embedded migrations of one backend, in order (`0001_init.sql`, `0002_tenants.sql`, …),
+/// applied by `migrate`.
+pub(crate) fn migrator(steps: &[(&'static str, &'static str)]) -> sqlx::migrate::Migrator {
     use sqlx::migrate::{Migration, MigrationType, Migrator};
     use sqlx::SqlSafeStr;
-    Migrator::with_migrations(vec![Migration::new(
-        1,
-        "init".into(),
-        MigrationType::Simple,
-        init_sql.into_sql_str(),
-        false,
-    )])
+    Migrator::with_migrations(
+        steps
+            .iter()
+            .enumerate()
+            .map(|(i, (name, sql))| {
+                Migration::new(
+                    i as i64 + 1,
+                    (*name).into(),
+                    MigrationType::Simple,
+                    sql.into_sql_str(),
+                    false,
+                )
+            })
+            .collect(),
+    )
 }

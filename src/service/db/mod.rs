@@ -128,16 +128,97 @@ pub struct JobRow {
     pub started_at: Option<i64>,
     pub finished_at: Option<i64>,
     pub updated_at: i64,
+    /// The tenant that submitted it (None when authentication is off).
+    pub tenant: Option<String>,
+    /// The id of the key that submitted it.
+    pub key_id: Option<String>,
+    /// Where to POST the summary when it ends.
+    pub notify_url: Option<String>,
+    /// `pending`, `delivered` or `failed` (None: no webhook).
+    pub webhook_state: Option<String>,
 }
 
 /// A job to insert.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct NewJob {
     pub id: String,
     pub kind: String,
     pub spec: Value,
+    /// Stored scoped by tenant (`tenant/key`), so keys are per tenant.
     pub idempotency_key: Option<String>,
     pub max_attempts: i64,
+    pub tenant: Option<String>,
+    pub key_id: Option<String>,
+    pub notify_url: Option<String>,
+    /// Refuse the insert when the tenant already has this many queued or retrying jobs.
+    pub max_queued: Option<i64>,
+}
+
+/// A tenant as stored.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TenantRow {
+    pub name: String,
+    pub webhook_secret: String,
+    pub max_job_cpu_seconds: Option<f64>,
+}
+
+/// An API key as stored: its public id and a salted hash of its secret, never the key.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KeyRow {
+    pub id: String,
+    pub tenant: String,
+    /// `member` or `admin`.
+    pub role: String,
+    pub salt: String,
+    pub hash: String,
+    pub created_at: i64,
+    pub last_used_at: Option<i64>,
+    pub revoked_at: Option<i64>,
+}
+
+/// One audit entry of a job.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AuditRow {
+    pub tenant: Option<String>,
+    pub key_id: Option<String>,
+    pub action: String,
+    pub at: i64,
+}
+
+/// What [`Store::delete_job`] did.
+#[derive(Debug, Clone, PartialEq)]
+pub enum DeleteOutcome {
+    NotFound,
+    NotTerminal(JobState),
+    Deleted,
+}
+
+/// A webhook delivery that is due.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WebhookDue {
+    pub job_id: String,
+    pub url: String,
+    pub tenant: Option<String>,
+    /// This attempt's number (from 1).
+    pub attempt: i64,
+}
+
+/// The outcome of one delivery attempt.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum WebhookOutcome {
+    Delivered,
+    RetryAfterMs(i64),
+    GaveUp,
+}
+
+/// One recorded delivery attempt.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DeliveryRow {
+    pub attempt: i64,
+    pub url: String,
+    pub status_code: Option<i64>,
+    pub error: Option<String>,
+    pub at: i64,
 }
 
 /// What [`Store::insert_job`] did.
@@ -148,6 +229,8 @@ pub enum Inserted {
     /// A job with the same idempotency key already existed (its spec may differ: the caller
     /// compares).
     Existing(JobRow),
+    /// The tenant's queue is full.
+    QuotaExceeded { queued: i64, limit: i64 },
 }
 
 /// One stored iteration.
@@ -186,6 +269,8 @@ pub struct JobFilter {
     /// Only jobs whose id sorts before this one (the previous page's last id).
     pub before: Option<String>,
     pub limit: i64,
+    /// Only this tenant's jobs.
+    pub tenant: Option<String>,
 }
 
 /// What the outcome of a request to cancel was.
@@ -310,9 +395,100 @@ impl Store {
         dispatch!(self, s => s.request_cancel(id).await)
     }
 
-    /// Claim the oldest runnable job (queued, or retrying past its back-off) for `worker_id`.
-    pub async fn claim(&self, worker_id: &str, lease_ms: i64) -> Result<Option<Claimed>, DbError> {
-        dispatch!(self, s => s.claim(worker_id, lease_ms).await)
+    /// Claim the oldest runnable job (queued, or retrying past its back-off) for `worker_id`,
+    /// skipping tenants that already run `max_running_per_tenant` jobs (0 = no limit).
+    pub async fn claim(
+        &self,
+        worker_id: &str,
+        lease_ms: i64,
+        max_running_per_tenant: i64,
+    ) -> Result<Option<Claimed>, DbError> {
+        dispatch!(self, s => s.claim(worker_id, lease_ms, max_running_per_tenant).await)
+    }
+
+    /// Create the tenant with this webhook secret unless it exists; `true` if created.
+    pub async fn ensure_tenant(&self, name: &str, secret: &str) -> Result<bool, DbError> {
+        dispatch!(self, s => s.ensure_tenant(name, secret).await)
+    }
+
+    pub async fn tenant(&self, name: &str) -> Result<Option<TenantRow>, DbError> {
+        dispatch!(self, s => s.tenant(name).await)
+    }
+
+    /// Set (or clear) a tenant's CPU budget for one job; `false` if no such tenant.
+    pub async fn set_tenant_budget(
+        &self,
+        name: &str,
+        seconds: Option<f64>,
+    ) -> Result<bool, DbError> {
+        dispatch!(self, s => s.set_tenant_budget(name, seconds).await)
+    }
+
+    pub async fn insert_key(&self, key: &KeyRow) -> Result<(), DbError> {
+        dispatch!(self, s => s.insert_key(key).await)
+    }
+
+    pub async fn find_key(&self, id: &str) -> Result<Option<KeyRow>, DbError> {
+        dispatch!(self, s => s.find_key(id).await)
+    }
+
+    pub async fn list_keys(&self) -> Result<Vec<KeyRow>, DbError> {
+        dispatch!(self, s => s.list_keys().await)
+    }
+
+    /// Revoke a key; `false` if there is no such active key.
+    pub async fn revoke_key(&self, id: &str) -> Result<bool, DbError> {
+        dispatch!(self, s => s.revoke_key(id).await)
+    }
+
+    /// Record a key's use (at most once a minute).
+    pub async fn touch_key(&self, id: &str) -> Result<(), DbError> {
+        dispatch!(self, s => s.touch_key(id).await)
+    }
+
+    /// How many keys are not revoked.
+    pub async fn active_keys(&self) -> Result<i64, DbError> {
+        dispatch!(self, s => s.active_keys().await)
+    }
+
+    pub async fn record_audit(
+        &self,
+        job_id: &str,
+        tenant: Option<&str>,
+        key_id: Option<&str>,
+        action: &str,
+    ) -> Result<(), DbError> {
+        dispatch!(self, s => s.record_audit(job_id, tenant, key_id, action).await)
+    }
+
+    pub async fn audit(&self, job_id: &str) -> Result<Vec<AuditRow>, DbError> {
+        dispatch!(self, s => s.audit(job_id).await)
+    }
+
+    /// Delete a terminal job with its iterations, events and deliveries (its audit stays).
+    pub async fn delete_job(&self, id: &str) -> Result<DeleteOutcome, DbError> {
+        dispatch!(self, s => s.delete_job(id).await)
+    }
+
+    /// Lease the next due webhook for `lease_ms` (its attempt counter incremented).
+    pub async fn claim_webhook(&self, lease_ms: i64) -> Result<Option<WebhookDue>, DbError> {
+        dispatch!(self, s => s.claim_webhook(lease_ms).await)
+    }
+
+    pub async fn record_delivery(
+        &self,
+        job_id: &str,
+        attempt: i64,
+        url: &str,
+        status_code: Option<i64>,
+        error: Option<&str>,
+        outcome: WebhookOutcome,
+    ) -> Result<(), DbError> {
+        dispatch!(self, s => s.record_delivery(job_id, attempt, url, status_code, error, outcome).await)
+    }
+
+    pub async fn deliveries(&self, job_id: &str) -> Result<Vec<DeliveryRow>, DbError> {
+        dispatch!(self, s => s.deliveries(job_id).await)
     }
 
     /// Extend the lease. `None` = the lease is lost; `Some(cancel_requested)` otherwise.

@@ -3,10 +3,11 @@
 //! same `UPDATE … RETURNING`, so concurrent claimers skip each other's rows instead of blocking
 //! or double-claiming.
 
-use super::common::{job_columns, job_summary_columns, row_helpers, store_methods};
+use super::common::{job_columns, job_summary_columns, key_columns, row_helpers, store_methods};
 use super::{
-    now_ms, state_event, CancelOutcome, Claimed, DbError, DbSettings, EventRow, Inserted,
-    IterationRow, JobFilter, JobRow, JobState, NewJob,
+    now_ms, state_event, AuditRow, CancelOutcome, Claimed, DbError, DbSettings, DeleteOutcome,
+    DeliveryRow, EventRow, Inserted, IterationRow, JobFilter, JobRow, JobState, KeyRow, NewJob,
+    TenantRow, WebhookDue, WebhookOutcome,
 };
 use serde_json::Value;
 use sqlx::postgres::{PgConnectOptions, PgPoolOptions, PgRow};
@@ -22,9 +23,19 @@ pub struct PgStore {
 const CLAIM: &str = "UPDATE jobs SET state = 'running', lease_token = $1, lease_expires_at = $2, \
      worker_id = $3, attempts = attempts + 1, cancel_requested = FALSE, \
      started_at = COALESCE(started_at, $4), updated_at = $4 \
-     WHERE id = (SELECT id FROM jobs WHERE state IN ('queued', 'retrying') AND run_after <= $4 \
-                 ORDER BY id LIMIT 1 FOR UPDATE SKIP LOCKED) \
+     WHERE id = (SELECT j.id FROM jobs j WHERE j.state IN ('queued', 'retrying') AND j.run_after <= $4 \
+                 AND ($5 <= 0 OR j.tenant IS NULL OR (SELECT COUNT(*) FROM jobs r \
+                      WHERE r.tenant = j.tenant AND r.state = 'running') < $5) \
+                 ORDER BY j.id LIMIT 1 FOR UPDATE SKIP LOCKED) \
      RETURNING id, kind, spec, attempts";
+
+/// The next webhook due: a terminal job whose notification is pending and not leased.
+const WEBHOOK_CLAIM: &str = "UPDATE jobs SET webhook_attempts = webhook_attempts + 1, \
+     webhook_next_at = $2 \
+     WHERE id = (SELECT id FROM jobs WHERE webhook_state = 'pending' \
+                 AND state IN ('succeeded', 'failed', 'cancelled') \
+                 AND (webhook_next_at IS NULL OR webhook_next_at <= $1) ORDER BY id LIMIT 1 FOR UPDATE SKIP LOCKED) \
+     RETURNING id, notify_url, tenant, webhook_attempts";
 
 impl PgStore {
     /// Every session gets the timeouts of `settings`: a statement waits at most `lock_timeout`
@@ -53,9 +64,18 @@ impl PgStore {
     }
 
     pub async fn migrate(&self) -> Result<(), DbError> {
-        super::common::migrator(include_str!("../../../migrations/postgres/0001_init.sql"))
-            .run(&self.pool)
-            .await?;
+        super::common::migrator(&[
+            (
+                "init",
+                include_str!("../../../migrations/postgres/0001_init.sql"),
+            ),
+            (
+                "tenants",
+                include_str!("../../../migrations/postgres/0002_tenants.sql"),
+            ),
+        ])
+        .run(&self.pool)
+        .await?;
         Ok(())
     }
 
@@ -63,7 +83,16 @@ impl PgStore {
         Ok(self.pool.begin().await?)
     }
 
-    store_methods!(CLAIM);
+    store_methods!(CLAIM, WEBHOOK_CLAIM);
 }
 
 row_helpers!(Postgres, PgRow);
+
+/// Serializes one tenant's submissions for the quota count (a transaction-scoped advisory lock).
+async fn lock_tenant(tx: &mut Transaction<'static, Postgres>, tenant: &str) -> Result<(), DbError> {
+    sqlx::query("SELECT pg_advisory_xact_lock(hashtext($1))")
+        .bind(tenant)
+        .execute(&mut **tx)
+        .await?;
+    Ok(())
+}

@@ -60,6 +60,18 @@ pub enum ApiError {
     /// The request target is longer than the limit (414).
     #[error("request target longer than {0} bytes")]
     UriTooLong(usize),
+    /// No valid API key (401, `WWW-Authenticate: Bearer`).
+    #[error("{0}")]
+    Unauthorized(&'static str),
+    /// The key may not do this (403).
+    #[error("{0}")]
+    Forbidden(String),
+    /// A quota or the rate limit (429, `Retry-After`).
+    #[error("{message}")]
+    TooManyRequests { message: String, retry_after_s: u64 },
+    /// The job is still running (409 for DELETE).
+    #[error("job {0} is {1}; cancel it first, only finished jobs can be deleted")]
+    NotFinished(String, String),
     #[error("internal error: {0}")]
     Internal(String),
 }
@@ -98,6 +110,10 @@ impl ApiError {
             ApiError::BodyTimeout(_) => StatusCode::REQUEST_TIMEOUT,
             ApiError::NotAcceptable(..) => StatusCode::NOT_ACCEPTABLE,
             ApiError::UriTooLong(_) => StatusCode::URI_TOO_LONG,
+            ApiError::Unauthorized(_) => StatusCode::UNAUTHORIZED,
+            ApiError::Forbidden(_) => StatusCode::FORBIDDEN,
+            ApiError::TooManyRequests { .. } => StatusCode::TOO_MANY_REQUESTS,
+            ApiError::NotFinished(..) => StatusCode::CONFLICT,
             ApiError::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
         }
     }
@@ -121,6 +137,10 @@ impl ApiError {
             ApiError::BodyTimeout(_) => "body-timeout",
             ApiError::NotAcceptable(..) => "not-acceptable",
             ApiError::UriTooLong(_) => "uri-too-long",
+            ApiError::Unauthorized(_) => "unauthorized",
+            ApiError::Forbidden(_) => "forbidden",
+            ApiError::TooManyRequests { .. } => "too-many-requests",
+            ApiError::NotFinished(..) => "job-not-finished",
             ApiError::Internal(_) => "internal-error",
         }
     }
@@ -143,6 +163,10 @@ impl ApiError {
             ApiError::BodyTimeout(_) => "Request body timed out",
             ApiError::NotAcceptable(..) => "Not acceptable",
             ApiError::UriTooLong(_) => "URI too long",
+            ApiError::Unauthorized(_) => "Unauthorized",
+            ApiError::Forbidden(_) => "Forbidden",
+            ApiError::TooManyRequests { .. } => "Too many requests",
+            ApiError::NotFinished(..) => "Job not finished",
             ApiError::Internal(_) => "Internal server error",
         }
     }
@@ -194,6 +218,18 @@ impl IntoResponse for ApiError {
             resp.headers_mut().insert(
                 header::RETRY_AFTER,
                 header::HeaderValue::from(RETRY_AFTER_S),
+            );
+        }
+        if let ApiError::TooManyRequests { retry_after_s, .. } = &self {
+            resp.headers_mut().insert(
+                header::RETRY_AFTER,
+                header::HeaderValue::from(*retry_after_s),
+            );
+        }
+        if status == StatusCode::UNAUTHORIZED {
+            resp.headers_mut().insert(
+                header::WWW_AUTHENTICATE,
+                header::HeaderValue::from_static("Bearer realm=\"rotoropt\""),
             );
         }
         resp

@@ -1,15 +1,17 @@
-//! `/v1/jobs`: submit (idempotent), list, get, iterations (JSON/CSV), events (SSE), cancel.
+//! `/v1/jobs`: submit (idempotent), list, get, iterations (JSON/CSV), events (SSE), cancel,
+//! delete. Every route is scoped by the caller's tenant: another tenant's job is 404.
 
+use super::access::Caller;
 use super::error::{body_rejection, parse_json, require_json, ApiError};
 use super::AppState;
 use crate::job::{JobCost, Validated};
 use crate::service::db::{
-    CancelOutcome, Inserted, IterationRow, JobFilter, JobRow, JobState, NewJob,
+    CancelOutcome, DeleteOutcome, Inserted, IterationRow, JobFilter, JobRow, JobState, NewJob,
 };
 use crate::spec::ValidationErrors;
 use axum::body::Bytes;
 use axum::extract::rejection::{BytesRejection, QueryRejection};
-use axum::extract::{DefaultBodyLimit, Path, Query, State};
+use axum::extract::{DefaultBodyLimit, Extension, Path, Query, State};
 use axum::http::{header, HeaderMap, StatusCode};
 use axum::response::sse::{Event, KeepAlive, Sse};
 use axum::response::{IntoResponse, Response};
@@ -25,7 +27,7 @@ pub fn router(state: AppState) -> Router {
     let limit = state.config.max_body_bytes;
     Router::new()
         .route("/v1/jobs", post(submit).get(list))
-        .route("/v1/jobs/{id}", get(get_job))
+        .route("/v1/jobs/{id}", get(get_job).delete(delete_job))
         .route("/v1/jobs/{id}/iterations", get(iterations))
         .route("/v1/jobs/{id}/events", get(events))
         .route("/v1/jobs/{id}/cancel", post(cancel))
@@ -54,6 +56,12 @@ pub fn job_view(j: &JobRow, full: bool) -> Value {
         "started_at": rfc3339(j.started_at),
         "finished_at": rfc3339(j.finished_at),
     });
+    if let Some(t) = &j.tenant {
+        v["tenant"] = json!(t);
+    }
+    if let Some(url) = &j.notify_url {
+        v["notify"] = json!({"url": url, "state": j.webhook_state});
+    }
     if let Some(e) = &j.error {
         v["error"] = e.clone();
     }
@@ -72,6 +80,7 @@ fn location(id: &str) -> String {
 
 async fn submit(
     State(st): State<AppState>,
+    Extension(caller): Extension<Caller>,
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, ApiError> {
@@ -92,15 +101,26 @@ async fn submit(
             Some(k.to_string())
         }
     };
-    let spec = parse_json(&body)?;
+    let mut spec = parse_json(&body)?;
+    let notify_url = take_notify(&st, &caller, &mut spec)?;
     let (spec, validated) = validate_blocking(&st, spec).await?;
     check_cost(&st, &spec, &validated)?;
+    if let Some(tenant) = caller.tenant() {
+        check_tenant_budget(&st, tenant, &validated).await?;
+    }
     let new = NewJob {
         id: uuid::Uuid::now_v7().to_string(),
         kind: validated.kind,
         spec,
-        idempotency_key: key.clone(),
+        // Keys are per tenant: the stored key is scoped by the tenant's name.
+        idempotency_key: key
+            .as_ref()
+            .map(|k| format!("{}/{k}", caller.tenant().unwrap_or("-"))),
         max_attempts: st.config.max_attempts,
+        tenant: caller.tenant().map(str::to_string),
+        key_id: caller.key_id().map(str::to_string),
+        notify_url,
+        max_queued: caller.tenant().map(|_| st.config.max_queued_per_tenant),
     };
     let job = match st.store.insert_job(&new).await? {
         Inserted::Created(job) => {
@@ -108,9 +128,17 @@ async fn submit(
             st.wake.notify_waiters();
             job
         }
-        Inserted::Existing(job) if job.spec == new.spec => job,
+        Inserted::Existing(job) if job.spec == new.spec && job.tenant == new.tenant => job,
         Inserted::Existing(_) => {
             return Err(ApiError::IdempotencyConflict(key.unwrap_or_default()))
+        }
+        Inserted::QuotaExceeded { queued, limit } => {
+            return Err(ApiError::TooManyRequests {
+                message: format!(
+                    "the tenant has {queued} queued jobs, the limit is {limit} (--max-queued-per-tenant)"
+                ),
+                retry_after_s: 10,
+            })
         }
     };
     Ok((
@@ -119,6 +147,66 @@ async fn submit(
         Json(job_view(&job, false)),
     )
         .into_response())
+}
+
+/// Take the `notify` member out of the document (it is the service's, not the pipeline's):
+/// `{"url": "http://host[:port]/path"}` with the host on `--webhook-allow`; webhooks need a
+/// tenant (its secret signs the deliveries).
+fn take_notify(
+    st: &AppState,
+    caller: &Caller,
+    spec: &mut Value,
+) -> Result<Option<String>, ApiError> {
+    let Some(notify) = spec.as_object_mut().and_then(|m| m.remove("notify")) else {
+        return Ok(None);
+    };
+    let invalid =
+        |path: &str, message: String| ApiError::Validation(ValidationErrors::single(path, message));
+    let url = notify
+        .get("url")
+        .and_then(Value::as_str)
+        .filter(|_| notify.as_object().is_some_and(|m| m.len() == 1))
+        .ok_or_else(|| invalid("/notify", "must be {\"url\": \"http://…\"}".into()))?;
+    let host = crate::service::webhooks::host_of(url)
+        .ok_or_else(|| invalid("/notify/url", "must be an http:// URL with a host".into()))?;
+    if !st
+        .config
+        .webhook_allow
+        .iter()
+        .any(|h| h.eq_ignore_ascii_case(&host))
+    {
+        return Err(invalid(
+            "/notify/url",
+            format!("host `{host}` is not on the server's --webhook-allow list"),
+        ));
+    }
+    if caller.tenant().is_none() {
+        return Err(invalid(
+            "/notify",
+            "webhooks are signed with the tenant's secret: they need API keys".into(),
+        ));
+    }
+    Ok(Some(url.to_string()))
+}
+
+/// A tenant's own budget for one job, when it has one (429: the job is larger than the
+/// tenant may run).
+async fn check_tenant_budget(st: &AppState, tenant: &str, v: &Validated) -> Result<(), ApiError> {
+    let budget = st
+        .store
+        .tenant(tenant)
+        .await?
+        .and_then(|t| t.max_job_cpu_seconds);
+    match budget {
+        Some(b) if v.cost.cpu_seconds > b => Err(ApiError::TooManyRequests {
+            message: format!(
+                "the job's estimated {:.0} CPU seconds exceed the tenant's budget of {b:.0} per job",
+                v.cost.cpu_seconds
+            ),
+            retry_after_s: 60,
+        }),
+        _ => Ok(()),
+    }
 }
 
 /// Validate a job document on the blocking pool, at most one validation per core at a time:
@@ -213,10 +301,13 @@ struct ListQuery {
     kind: Option<String>,
     cursor: Option<String>,
     limit: Option<i64>,
+    /// Admins only: one tenant's jobs.
+    tenant: Option<String>,
 }
 
 async fn list(
     State(st): State<AppState>,
+    Extension(caller): Extension<Caller>,
     q: Result<Query<ListQuery>, QueryRejection>,
 ) -> Result<Json<Value>, ApiError> {
     let Query(q) = q.map_err(|e| ApiError::BadRequest(e.body_text()))?;
@@ -244,11 +335,21 @@ async fn list(
             "limit must be between 1 and 500".into(),
         ));
     }
+    let tenant = match (caller.sees_all(), q.tenant) {
+        (true, t) => t,
+        (false, Some(_)) => {
+            return Err(ApiError::Forbidden(
+                "only admin keys may filter by tenant".into(),
+            ))
+        }
+        (false, None) => caller.tenant().map(str::to_string),
+    };
     let filter = JobFilter {
         state,
         kind: q.kind,
         before: q.cursor,
         limit,
+        tenant,
     };
     let jobs = st.store.list_jobs(&filter).await?;
     let next = if jobs.len() as i64 == limit {
@@ -262,18 +363,64 @@ async fn list(
     })))
 }
 
-async fn fetch(st: &AppState, id: &str) -> Result<JobRow, ApiError> {
+/// The job, if the caller may see it (another tenant's job is "not found").
+async fn fetch(st: &AppState, caller: &Caller, id: &str) -> Result<JobRow, ApiError> {
     st.store
         .get_job(id)
         .await?
+        .filter(|j| caller.may_see(j.tenant.as_deref()))
         .ok_or_else(|| ApiError::NotFound(format!("job {id}")))
 }
 
 async fn get_job(
     State(st): State<AppState>,
+    Extension(caller): Extension<Caller>,
     Path(id): Path<String>,
 ) -> Result<Json<Value>, ApiError> {
-    Ok(Json(job_view(&fetch(&st, &id).await?, true)))
+    let job = fetch(&st, &caller, &id).await?;
+    let mut v = job_view(&job, true);
+    if job.notify_url.is_some() {
+        let deliveries: Vec<Value> = st
+            .store
+            .deliveries(&id)
+            .await?
+            .into_iter()
+            .map(|d| json!({"attempt": d.attempt, "status_code": d.status_code, "error": d.error, "at": rfc3339(Some(d.at))}))
+            .collect();
+        v["notify"]["deliveries"] = json!(deliveries);
+    }
+    if caller.0.as_ref().is_some_and(|p| p.is_admin()) {
+        let audit: Vec<Value> = st
+            .store
+            .audit(&id)
+            .await?
+            .into_iter()
+            .map(|a| json!({"action": a.action, "tenant": a.tenant, "key_id": a.key_id, "at": rfc3339(Some(a.at))}))
+            .collect();
+        v["audit"] = json!(audit);
+        v["key_id"] = json!(job.key_id);
+    }
+    Ok(Json(v))
+}
+
+/// `DELETE /v1/jobs/{id}`: a finished job goes, with its iterations and events (204); its
+/// audit entries stay. A job still queued or running is 409: cancel it first.
+async fn delete_job(
+    State(st): State<AppState>,
+    Extension(caller): Extension<Caller>,
+    Path(id): Path<String>,
+) -> Result<Response, ApiError> {
+    let job = fetch(&st, &caller, &id).await?;
+    match st.store.delete_job(&id).await? {
+        DeleteOutcome::NotFound => Err(ApiError::NotFound(format!("job {id}"))),
+        DeleteOutcome::NotTerminal(s) => Err(ApiError::NotFinished(id, s.as_str().into())),
+        DeleteOutcome::Deleted => {
+            st.store
+                .record_audit(&id, job.tenant.as_deref(), caller.key_id(), "deleted")
+                .await?;
+            Ok(StatusCode::NO_CONTENT.into_response())
+        }
+    }
 }
 
 #[derive(Debug, Deserialize)]
@@ -285,6 +432,7 @@ struct IterQuery {
 
 async fn iterations(
     State(st): State<AppState>,
+    Extension(caller): Extension<Caller>,
     Path(id): Path<String>,
     headers: HeaderMap,
     q: Result<Query<IterQuery>, QueryRejection>,
@@ -296,7 +444,7 @@ async fn iterations(
             "limit must be between 1 and 1000".into(),
         ));
     }
-    fetch(&st, &id).await?;
+    fetch(&st, &caller, &id).await?;
     let rows = st.store.list_iterations(&id, q.after, limit).await?;
     let next_after = if rows.len() as i64 == limit {
         rows.last().map(|r| r.iteration)
@@ -409,6 +557,7 @@ fn iterations_csv(rows: &[IterationRow]) -> String {
 /// ends at shutdown. The poll backs off from 100 ms to 1 s while nothing happens.
 async fn events(
     State(st): State<AppState>,
+    Extension(caller): Extension<Caller>,
     Path(id): Path<String>,
     headers: HeaderMap,
 ) -> Result<Response, ApiError> {
@@ -423,9 +572,7 @@ async fn events(
                 ApiError::BadRequest("Last-Event-ID must be a non-negative integer".into())
             })?,
     };
-    if st.store.job_state(&id).await?.is_none() {
-        return Err(ApiError::NotFound(format!("job {id}")));
-    }
+    fetch(&st, &caller, &id).await?;
     let permit = st
         .event_streams
         .clone()
@@ -496,8 +643,18 @@ async fn events(
         .into_response())
 }
 
-async fn cancel(State(st): State<AppState>, Path(id): Path<String>) -> Result<Response, ApiError> {
+async fn cancel(
+    State(st): State<AppState>,
+    Extension(caller): Extension<Caller>,
+    Path(id): Path<String>,
+) -> Result<Response, ApiError> {
+    let job = fetch(&st, &caller, &id).await?;
     let outcome = st.store.request_cancel(&id).await?;
+    if matches!(outcome, CancelOutcome::Accepted(_)) {
+        st.store
+            .record_audit(&id, job.tenant.as_deref(), caller.key_id(), "cancelled")
+            .await?;
+    }
     if let CancelOutcome::Accepted(j) = &outcome {
         if j.state == JobState::Running {
             // A job this process runs stops at its next check, without waiting for the poll.

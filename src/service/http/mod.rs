@@ -7,6 +7,7 @@
 //! body read timeout (408). The connection-level limits (header read timeout, connection count,
 //! shutdown deadline) are in [`server`]. docs/service.md lists every limit with its flag.
 
+mod access;
 pub mod error;
 mod jobs;
 mod negotiate;
@@ -16,6 +17,7 @@ mod sections;
 pub mod server;
 
 pub use error::ApiError;
+pub use jobs::job_view;
 
 use crate::service::config::Config;
 use crate::service::db::Store;
@@ -46,6 +48,23 @@ pub struct AppState {
     /// Turns true at shutdown: event streams end.
     pub shutdown: watch::Receiver<bool>,
     pub metrics: PrometheusHandle,
+    /// When requests need a key.
+    pub auth: Arc<access::AuthPolicy>,
+    /// Per-key request rate limit.
+    pub limiter: Arc<access::RateLimiter>,
+}
+
+impl AppState {
+    /// The request guards' shared state for a process with this configuration.
+    pub fn access(config: &Config) -> (Arc<access::AuthPolicy>, Arc<access::RateLimiter>) {
+        (
+            Arc::new(access::AuthPolicy::new(
+                config.auth,
+                config.binds_loopback(),
+            )),
+            Arc::new(access::RateLimiter::default()),
+        )
+    }
 }
 
 /// Longest request target accepted (path and query), bytes.
@@ -60,6 +79,7 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("GET", "/v1/jobs/{id}/iterations"),
     ("GET", "/v1/jobs/{id}/events"),
     ("POST", "/v1/jobs/{id}/cancel"),
+    ("DELETE", "/v1/jobs/{id}"),
     ("GET", "/v1/presets"),
     ("GET", "/v1/presets/{name}"),
     ("POST", "/v1/sections/evaluate"),
@@ -72,6 +92,7 @@ pub const ROUTES: &[(&str, &str)] = &[
 /// The whole API.
 pub fn router(state: AppState) -> Router {
     let body_timeout = state.config.body_read_timeout;
+    let cors = cors_layer(&state.config);
     Router::new()
         .merge(jobs::router(state.clone()))
         .merge(presets::router(state.clone()))
@@ -82,9 +103,40 @@ pub fn router(state: AppState) -> Router {
         .layer(tower_http::timeout::RequestBodyTimeoutLayer::new(
             body_timeout,
         ))
+        .layer(middleware::from_fn_with_state(
+            state.clone(),
+            access::authenticate,
+        ))
         .layer(middleware::from_fn(negotiate::accept))
         .layer(middleware::from_fn_with_state(state, guard))
         .layer(middleware::from_fn(track))
+        .layer(cors)
+}
+
+/// CORS for the allow-listed browser origins (`--cors-origin`); none by default, so a browser
+/// on another origin gets no access. Preflight requests are answered for the API's methods and
+/// headers, and `Location` is exposed.
+fn cors_layer(config: &Config) -> tower_http::cors::CorsLayer {
+    use axum::http::{header, HeaderValue, Method};
+    use tower_http::cors::{AllowOrigin, CorsLayer};
+    let origins: Vec<HeaderValue> = config
+        .cors_origins
+        .iter()
+        .filter_map(|o| HeaderValue::from_str(o).ok())
+        .collect();
+    CorsLayer::new()
+        .allow_origin(AllowOrigin::list(origins))
+        .allow_methods([Method::GET, Method::POST, Method::DELETE])
+        .allow_headers([
+            header::AUTHORIZATION,
+            header::CONTENT_TYPE,
+            header::ACCEPT,
+            header::IF_NONE_MATCH,
+            header::HeaderName::from_static("idempotency-key"),
+            header::HeaderName::from_static("last-event-id"),
+        ])
+        .expose_headers([header::LOCATION, header::RETRY_AFTER, header::ETAG])
+        .max_age(std::time::Duration::from_secs(600))
 }
 
 /// The request-target limit and the request timeout. The timeout covers the handler until its

@@ -44,6 +44,10 @@ pub struct WorkerContext {
     pub cancel_poll: Duration,
     /// The running jobs' cancel flags, for cancels answered by this process.
     pub running: RunningJobs,
+    /// Running jobs per tenant at most (0 = no limit).
+    pub max_running_per_tenant: i64,
+    /// Wall time one attempt may run before the job fails with code `timeout`.
+    pub job_timeout: Option<Duration>,
 }
 
 /// One worker's loop: claim, run, repeat, until `stop` turns true.
@@ -55,7 +59,11 @@ pub async fn run(ctx: WorkerContext, index: usize, mut stop: watch::Receiver<boo
         }
         match ctx
             .store
-            .claim(&worker_id, ctx.lease.as_millis() as i64)
+            .claim(
+                &worker_id,
+                ctx.lease.as_millis() as i64,
+                ctx.max_running_per_tenant,
+            )
             .await
         {
             Ok(Some(job)) => {
@@ -88,7 +96,17 @@ async fn run_claimed(
     let cancel = Arc::new(AtomicBool::new(false));
     let lost = Arc::new(AtomicBool::new(false));
     let shutting_down = Arc::new(AtomicBool::new(false));
+    let timed_out = Arc::new(AtomicBool::new(false));
     let token = job.lease_token.clone();
+    // The wall-time limit stops the job like a cancel; it then fails with code `timeout`.
+    let timer = ctx.job_timeout.map(|limit| {
+        let (flag, cancel) = (timed_out.clone(), cancel.clone());
+        tokio::spawn(async move {
+            tokio::time::sleep(limit).await;
+            flag.store(true, Ordering::SeqCst);
+            cancel.store(true, Ordering::SeqCst);
+        })
+    });
     let _registered = ctx.running.register(&job.id, cancel.clone());
 
     // Heartbeat: renews the lease, reads the cancel flag, notices shutdown.
@@ -187,6 +205,9 @@ async fn run_claimed(
     })
     .await;
     hb.abort();
+    if let Some(t) = timer {
+        t.abort();
+    }
 
     let store = &ctx.store;
     let backoff = ctx.retry_backoff.as_millis() as i64;
@@ -198,6 +219,17 @@ async fn run_claimed(
         Ok(Ok(Ok(result))) => {
             store
                 .finish(&job.id, &token, JobState::Succeeded, Some(&result), None)
+                .await
+        }
+        Ok(Ok(Err(JobError::Cancelled))) if timed_out.load(Ordering::SeqCst) => {
+            let limit = ctx.job_timeout.map_or(0.0, |d| d.as_secs_f64());
+            let err = serde_json::json!({
+                "code": "timeout",
+                "message": format!("the job ran longer than its wall-time limit of {limit} s (--job-timeout-s); its iterations are kept"),
+                "details": {"limit_s": limit},
+            });
+            store
+                .finish(&job.id, &token, JobState::Failed, None, Some(&err))
                 .await
         }
         Ok(Ok(Err(JobError::Cancelled))) if shutting_down.load(Ordering::SeqCst) => {
